@@ -1,9 +1,11 @@
 """Cost of recording a run for the rerun viewer, at the default camera interval.
 
-Runs the same run twice, without and with ``record=True`` (run.rrd written beside
-the results), and prints both wall times and the slowdown. The target is at most 25%.
+Runs the same run without and with ``record=True`` (run.rrd written beside the
+results), alternately, ``--repeats`` times each, and prints the fastest wall time of
+each and the slowdown (target: at most 25%). rerun is imported before the timings;
+the import, paid once by a process that records, is printed on its own.
 
-    python benchmarks/recording_cost.py [--task wall_follow] [--problems 12]
+    python benchmarks/recording_cost.py [--task wall_follow] [--problems 12] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -21,21 +23,32 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--task", default="wall_follow")
     parser.add_argument("--teacher", default=None, help="default: the task's scripted teacher")
     parser.add_argument("--problems", type=int, default=12, help="problem pairs (default 12)")
+    parser.add_argument("--repeats", type=int, default=3, help="runs of each kind (default 3)")
+    parser.add_argument("--image-interval", type=int, default=None, help="steps between camera frames "
+                        "(default: the run's default)")
     args = parser.parse_args(argv)
     from ics_lab.plugins import load_task
 
+    start = time.perf_counter()
+    from ics_lab.display.rerun import import_rerun
+
+    import_rerun()
+    import_seconds = time.perf_counter() - start
     teacher = args.teacher or load_task(args.task).default_teacher
     spec = RunSpec(args.task, teacher, seed=0, problems=args.problems)
-    times = {}
+    times: dict[bool, list[float]] = {False: [], True: []}
+    interval = {} if args.image_interval is None else {"image_interval": args.image_interval}
     with tempfile.TemporaryDirectory() as tmp:
-        for record in (False, True):
-            start = time.perf_counter()
-            run(spec, Path(tmp) / str(record), record=record)
-            times[record] = time.perf_counter() - start
-        size = (Path(tmp) / "True" / "run.rrd").stat().st_size
-    slowdown = times[True] / times[False] - 1
-    print(f"{args.task} ({teacher}, {args.problems} problem pairs): {times[False]:.2f} s without recording, "
-          f"{times[True]:.2f} s with ({100 * slowdown:+.0f}%, target <= +25%); run.rrd {size / 1e6:.1f} MB")
+        for repeat in range(args.repeats):
+            for record in (False, True):
+                start = time.perf_counter()
+                run(spec, Path(tmp) / f"{repeat}-{record}", record=record, **interval)
+                times[record].append(time.perf_counter() - start)
+        size = (Path(tmp) / "0-True" / "run.rrd").stat().st_size
+    off, on = min(times[False]), min(times[True])
+    print(f"{args.task} ({teacher}, {args.problems} problem pairs, best of {args.repeats}): {off:.2f} s without "
+          f"recording, {on:.2f} s with ({100 * (on / off - 1):+.0f}%, target <= +25%); run.rrd {size / 1e6:.1f} MB; "
+          f"importing rerun once: {import_seconds:.2f} s")
     return 0
 
 

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL
 from ics_lab.errors import ConfigError, IcsLabError
 
 
@@ -178,8 +179,8 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="replace results already in --out")
     r.add_argument("--quiet", action="store_true", help="no progress line")
     r.add_argument("--record", action="store_true", help="also write run.rrd for the rerun viewer (ics-lab view DIR)")
-    r.add_argument("--image-interval", type=int, default=10, metavar="K",
-                   help="with --record: a camera frame every K steps (default 10; 0: none)")
+    r.add_argument("--image-interval", type=int, default=DEFAULT_IMAGE_INTERVAL, metavar="K",
+                   help=f"with --record: a camera frame every K steps (default {DEFAULT_IMAGE_INTERVAL}; 0: none)")
     _add_learning_options(r)
     r.set_defaults(func=cmd_run)
 

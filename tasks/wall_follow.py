@@ -142,8 +142,8 @@ class WallFollow(Task):
     # -- dm_env-style interface ----------------------------------------------------
 
     def _observe(self) -> tuple[Observation, ...]:
-        ir = self.sim.ir()
-        image = self.sim.render() if self.encoder.needs_camera else None
+        ir = self._ir = self.sim.ir()
+        image = self._image = self.sim.render() if self.encoder.needs_camera else None
         return (Observation(self.encoder.encode(ir, image), ir),)
 
     def reset(self) -> dm_env.TimeStep:
@@ -192,13 +192,13 @@ class WallFollow(Task):
         return self.sim.pose(robot)
 
     def rays(self, robot: int = 0):
-        return self.sim.ir_rays(robot)
+        return self.sim.ir_rays(robot, self._ir)
 
     def image(self, robot: int = 0) -> np.ndarray:
-        return self.sim.render(robot)
+        return self.sim.render(robot) if self._image is None else self._image  # the sensed frame, if any
 
     def alarm(self, robot: int = 0) -> str | None:
-        near = float(self.sim.ir(robot).min())
+        near = float(self._ir.min())
         return f"proximity alarm: an obstacle {100 * near:.1f} cm away" if near < 0.01 else None
 
     def problem_metrics(self) -> dict[str, float]:

@@ -2,59 +2,155 @@
 
 from __future__ import annotations
 
+import os
+import re
 import subprocess
 import sys
+from pathlib import Path
 
+import numpy as np
 import pytest
 
+import ics_lab.display.rerun as rerun_recorder
 from ics_lab.display.read import Recording
 from ics_lab.experiments.run import RunSpec, run
+from ics_lab.sim.world import SimulationError
+
+ROOT = Path(__file__).resolve().parents[1]
+WOODS2 = RunSpec("woods2", "oracle", seed=0, problems=4)
+ROBOT = RunSpec("wall_follow", "wall_follower", seed=0, problems=1, teachings=3, steps_per_teaching=5,
+                task_options={"episode_steps": 40})
+PER_PROBLEM = ("steps", "reward", "system_error", "macro_size", "micro_size", "teachings")
 
 
 @pytest.fixture(scope="module")
 def woods2_recording(tmp_path_factory):
     out = tmp_path_factory.mktemp("woods2")
-    result = run(RunSpec("woods2", "oracle", seed=0, problems=4), out, record=True)
+    result = run(WOODS2, out, record=True)
     return Recording(out / "run.rrd"), result
 
 
 @pytest.fixture(scope="module")
 def robot_recording(tmp_path_factory):
     out = tmp_path_factory.mktemp("robot")
-    run(RunSpec("wall_follow", "wall_follower", seed=0, problems=1, teachings=3, steps_per_teaching=5,
-                task_options={"episode_steps": 40}), out, record=True, image_interval=10)
-    return Recording(out / "run.rrd")
+    result = run(ROBOT, out, record=True, image_interval=10)
+    return Recording(out / "run.rrd"), result
 
 
-def test_woods2_recording_has_one_row_per_step(woods2_recording):
+def _decisions(rec: Recording) -> list[str]:
+    return [v[0] for v in rec.values("/robot0/decision", "TextLog:text")]
+
+
+def test_woods2_recording_has_every_entity_per_step(woods2_recording):
     rec, result = woods2_recording
     steps = sum(result.columns["steps"])
     for entity in ("/robot0/rules/match_set", "/robot0/decision", "/robot0/bits", "/world/robot0",
                    "/plots/robot0/reward", "/robot0/rules/prediction_array"):
         assert rec.rows[entity] == steps, entity
-    assert rec.rows["/world/grid"] == 1  # the static map
-    assert rec.rows["/plots/exploit/steps"] == 4 and rec.rows["/plots/explore/steps"] == 4
-    decisions = [v[0] for v in rec.values("/robot0/decision", "TextLog:text")]
-    assert all(" by " in d for d in decisions) and any(d.endswith("by teacher") for d in decisions)
+    assert rec.rows["/world/grid"] == 1 and rec.rows["/robot0/bit_names"] == 1  # static
+    assert rec.rows["/world/robot0/trail"] > 0
+    for mode in ("explore", "exploit"):
+        for name in PER_PROBLEM:  # one point per problem where the figure is defined (not NaN)
+            defined = [v for v, m in zip(result.columns[name], result.columns["mode"]) if m == mode and v == v]
+            assert rec.rows[f"/plots/{mode}/{name}"] == len(defined) > 0, (mode, name)
+    exploit_steps = [s for s, m in zip(result.columns["steps"], result.columns["mode"]) if m == "exploit"]
+    assert [v[0] for v in rec.values("/plots/exploit/steps", "Scalars:scalars", order_by="problem")] == exploit_steps
+    assert [v[0] for v in rec.values("/plots/explore/teachings", "Scalars:scalars", order_by="problem")] == \
+        [t for t, m in zip(result.columns["teachings"], result.columns["mode"]) if m == "explore"]
+    bits = rec.values("/robot0/bits", "bits")
+    assert [len(b) for b in bits] == [24] * steps and {x for b in bits for x in b} <= {0, 1}
+    assert len(rec.values("/robot0/bit_names", "TextDocument:text")[0][0].splitlines()) == 24
+    assert [len(p) for p in rec.values("/robot0/rules/prediction_array", "Scalars:scalars")] == [8] * steps
+
+
+def test_woods2_match_sets_and_decisions_are_plausible(woods2_recording):
+    rec, result = woods2_recording
+    decisions = _decisions(rec)
+    assert all(" by " in d for d in decisions)
+    assert sum(d.endswith("by teacher") for d in decisions) == result.columns["taught_steps"][-1]
+    names = ("N", "NE", "E", "SE", "S", "SW", "W", "NW")
+    column = {name: rec.values("/robot0/rules/match_set", name)
+              for name in ("id", "condition", "action", "prediction", "error", "fitness", "numerosity",
+                           "in_action_set")}
+    bits = rec.values("/robot0/bits", "bits")
+    for i, decision in enumerate(decisions):
+        chosen = names.index(decision.split(" by ")[0])
+        assert len(set(len(column[name][i]) for name in column)) == 1  # one value per classifier
+        assert len(set(column["id"][i])) == len(column["id"][i])
+        for text, bit in zip(column["condition"][i], [bits[i]] * len(column["id"][i])):
+            assert len(text) == 24 and all(c == "#" or int(c) == b for c, b in zip(text, bit))  # it matches
+        assert all(n >= 1 for n in column["numerosity"][i]) and all(0 < f <= 1 for f in column["fitness"][i])
+        assert all(e >= 0 for e in column["error"][i])
+        assert [a == chosen for a in column["action"][i]] == [bool(x) for x in column["in_action_set"][i]]
     events = [v[0] for v in rec.values("/robot0/events", "TextLog:text")]
-    assert any(e.startswith("teaching started") for e in events) and "taught rule inserted" in events
-    conditions = rec.values("/robot0/rules/match_set", "condition")
-    actions = rec.values("/robot0/rules/match_set", "action")
-    assert len(conditions) == steps and all(len(c) == len(a) for c, a in zip(conditions, actions))
-    assert all(len(text) == 24 and set(text) <= set("01#") for text in conditions[0])
-    assert [len(b) for b in rec.values("/robot0/bits", "bits")] == [24] * steps
+    assert re.match(r"teaching started \(\d+ left\)", events[0]) and "taught rule inserted" in events
 
 
 def test_robot_recording_has_rays_camera_and_blueprint(robot_recording):
-    rec = robot_recording
+    rec, result = robot_recording
     steps = 80  # one explore and one exploit episode of 40 steps
-    assert rec.rows["/world/robot0/ir"] == steps and rec.rows["/robot0/rules/match_set"] == steps
+    for entity in ("/world/robot0/ir", "/world/robot0/ir_hits", "/robot0/rules/match_set", "/world/robot0",
+                   "/robot0/bits"):
+        assert rec.rows[entity] == steps, entity
     assert rec.rows["/robot0/camera"] == steps // 10  # a frame every 10 steps
+    assert rec.values("/robot0/camera", "Image:format")[0][0]["width"] == 64
+    assert len(rec.values("/robot0/camera", "Image:buffer")[0][0]) == 64 * 48 * 3
     assert rec.rows["/world/walls"] == 1 and rec.rows["/world/robot0/trail"] > 0
-    rays = rec.values("/world/robot0/ir", "Arrows3D:vectors")[0]
-    assert len(rays) == 8  # one ray per IR sensor
-    assert all(0.0 <= (x * x + y * y + z * z) ** 0.5 <= 0.1 + 1e-6 for x, y, z in rays)  # at most the IR range
+    rays = rec.values("/world/robot0/ir", "Arrows3D:vectors")
+    assert all(len(r) == 8 for r in rays)  # one ray per IR sensor
+    assert all(0.0 <= (x * x + y * y + z * z) ** 0.5 <= 0.1 + 1e-6 for r in rays for x, y, z in r)  # IR range
+    assert all(len(h) <= 8 for h in rec.values("/world/robot0/ir_hits", "Points3D:positions"))
+    for name in ("in_band", "along_wall", "collisions", "perimeter"):  # the task's metrics, per problem
+        assert rec.rows[f"/plots/exploit/{name}"] == 1
+    assert rec.values("/plots/exploit/in_band", "Scalars:scalars", order_by="problem")[0][0] == \
+        pytest.approx(result.columns["in_band"][1])
     assert rec.blueprints, "the blueprint is sent once with the recording"
+
+
+def test_default_image_interval(tmp_path):
+    run(ROBOT, tmp_path, record=True)
+    assert Recording(tmp_path / "run.rrd").rows["/robot0/camera"] == 80 // rerun_recorder.DEFAULT_IMAGE_INTERVAL
+
+
+def test_recordings_are_deterministic_and_independent_of_buffering(tmp_path, monkeypatch, woods2_recording):
+    rec, _ = woods2_recording
+    monkeypatch.setattr(rerun_recorder, "FLUSH_STEPS", 7)  # many sends, rule columns that must grow
+    run(WOODS2, tmp_path, record=True)
+    again = Recording(tmp_path / "run.rrd")
+    for entity, column in (("/robot0/rules/match_set", "condition"), ("/robot0/rules/match_set", "prediction"),
+                           ("/robot0/rules/match_set", "numerosity"), ("/robot0/bits", "bits"),
+                           ("/robot0/decision", "TextLog:text"), ("/robot0/events", "TextLog:text")):
+        assert again.values(entity, column) == rec.values(entity, column), entity
+
+
+def test_a_failed_run_keeps_its_recording_with_the_reason(tmp_path, monkeypatch):
+    from ics_lab.tasks.wall_follow import WallFollow
+
+    step = WallFollow.step
+
+    def failing(self, actions):
+        if self.steps == 25:
+            raise SimulationError("MuJoCo warned at t=2.50 s: [('mjWARN_BADQACC', 1)]")
+        return step(self, actions)
+
+    monkeypatch.setattr(WallFollow, "step", failing)
+    with pytest.raises(SimulationError):
+        run(ROBOT, tmp_path, record=True)
+    rec = Recording(tmp_path / "run.rrd")
+    assert rec.rows["/robot0/rules/match_set"] == 25
+    assert rec.values("/robot0/events", "TextLog:text")[-1][0].startswith("run stopped: SimulationError: MuJoCo")
+    assert not (tmp_path / "run.json").exists()  # the run itself is not complete
+
+
+def test_readme_recording_example_runs(tmp_path, robot_recording):
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"<!-- example: recording -->\s*```python\n(.*?)```", text, re.S)
+    assert block, "the README lost its example of reading a recording"
+    run(ROBOT, tmp_path / "runs" / "wf-rec", record=True)
+    proc = subprocess.run([sys.executable, "-c", block.group(1)], cwd=tmp_path, capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert proc.returncode == 0, proc.stderr
+    assert "80" in proc.stdout and "by teacher" in proc.stdout
 
 
 def test_view_command_and_errors(tmp_path, woods2_recording):
@@ -67,3 +163,13 @@ def test_view_command_and_errors(tmp_path, woods2_recording):
 
     with pytest.raises(FileFormatError):
         Recording(bad)
+    with pytest.raises(Exception, match="image interval -1"):
+        rerun_recorder.RerunRecorder(tmp_path / "x.rrd", image_interval=-1)
+
+
+def test_first_and_inverse_matches_numpy_unique():
+    rng = np.random.default_rng(0)
+    ids = rng.integers(5, 60, 500)
+    first, inverse = rerun_recorder._first_and_inverse(ids)
+    _, first_np, inverse_np = np.unique(ids, return_index=True, return_inverse=True)
+    assert (first == first_np).all() and (inverse == inverse_np).all()

@@ -8,10 +8,29 @@ from typing import Any
 import numpy as np
 
 
+DEFAULT_IMAGE_INTERVAL = 20  # steps between recorded camera frames: 2 s at 10 Hz, about 10% of a robot run's time
+
 RULE_COLUMNS = ("id", "condition", "action", "prediction", "error", "fitness", "numerosity", "in_action_set")
 
 
-@dataclass
+@dataclass(slots=True)
+class MatchSet:
+    """The match set at one step as columns, one entry per macroclassifier.
+
+    Conditions stay as the learner's words (texts are made for many steps at once with
+    ``ics_lab.xcs.population.conditions_to_chars``); ``params`` rows are prediction,
+    error and fitness.
+    """
+
+    id: np.ndarray
+    care: np.ndarray  # (k, n_words)
+    value: np.ndarray  # (k, n_words)
+    action: np.ndarray
+    params: np.ndarray  # (3, k)
+    numerosity: np.ndarray
+
+
+@dataclass(slots=True)
 class StepRecord:
     """One robot's step: what it sensed, which rules matched, what it did, who decided."""
 
@@ -23,7 +42,7 @@ class StepRecord:
     bits: np.ndarray
     bit_names: tuple[str, ...]
     readings: Any
-    rules: dict[str, object]  # the match set as columns (RULE_COLUMNS), one entry per classifier
+    rules: MatchSet
     prediction_array: np.ndarray
     action: int
     action_name: str
@@ -32,6 +51,7 @@ class StepRecord:
     pose: tuple[float, float, float] | None = None  # x, y, yaw in the world
     image: np.ndarray | None = None  # camera frame, at the recorder's interval
     events: list[str] = field(default_factory=list)  # teaching started/ended, taught rule, proximity alarm
+    rays: tuple | None = None  # IR rays as (starts, ends, distance / range), where the task has them
 
 
 class Recorder:
@@ -51,3 +71,6 @@ class Recorder:
 
     def close(self) -> None:
         pass
+
+    def fail(self, reason: str) -> None:
+        """The run stopped early (an error, an interrupt): close what was recorded so far."""

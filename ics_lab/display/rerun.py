@@ -25,12 +25,16 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 
-from ics_lab.display.records import RULE_COLUMNS, Recorder, StepRecord
+from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL, RULE_COLUMNS, Recorder, StepRecord
 from ics_lab.errors import IcsLabError
+from ics_lab.xcs.population import conditions_to_chars
 
-TRAIL_EVERY = 5  # steps between trail updates
-TRAIL_LENGTH = 400  # points kept in a trail
+TRAIL_EVERY = 20  # steps between logged trails (and at the end of every problem)
+TRAIL_LENGTH = 400  # the last poses shown in a trail
+FLUSH_STEPS = 2000  # steps buffered before they are sent
+FLUSH_IMAGE_BYTES = 32 << 20  # or camera frames buffered
 
 
 def import_rerun():
@@ -43,12 +47,106 @@ def import_rerun():
     return rerun
 
 
+class StepColumns:
+    """One robot's steps as preallocated columns, filled one row per step; the match
+    sets' rows go into growable rule columns (``row_end[i]``: rows up to step i).
+    Used once: rerun reads the sent arrays in place, so they are never refilled."""
+
+    def __init__(self, first: StepRecord, capacity: int) -> None:
+        self.capacity = capacity
+        self.step = np.empty(capacity, dtype=np.int64)
+        self.sim_time = np.empty(capacity)
+        self.problem = np.empty(capacity, dtype=np.int64)
+        self.reward = np.empty(capacity)
+        self.action = np.empty(capacity, dtype=np.int64)
+        self.row_end = np.empty(capacity, dtype=np.int64)
+        self.bits = np.empty((capacity, len(first.bits)), dtype=np.uint8)
+        self.pa = np.empty((capacity, len(first.prediction_array)))
+        self.pose = None if first.pose is None else np.empty((capacity, 3))
+        self.ray_start = self.ray_end = self.ray_fraction = None
+        if first.rays is not None:
+            k = len(first.rays[0])
+            self.ray_start, self.ray_end = np.empty((capacity, k, 3)), np.empty((capacity, k, 3))
+            self.ray_fraction = np.empty((capacity, k))
+        self._allocate_rules(capacity * 16, first.rules.care.shape[1])
+        self.n = 0
+        self.rows = 0
+        self.decisions: list[tuple[str, str]] = []  # action name, who chose it
+        self.events: list[tuple[int, str]] = []
+
+    def _allocate_rules(self, rows: int, n_words: int) -> None:
+        self.id = np.empty(rows, dtype=np.int64)
+        self.care = np.empty((rows, n_words), dtype=np.uint64)
+        self.value = np.empty((rows, n_words), dtype=np.uint64)
+        self.rule_action = np.empty(rows, dtype=np.int64)
+        self.params = np.empty((3, rows), dtype=np.float32)  # exact to 7 digits, half the size
+        self.numerosity = np.empty(rows, dtype=np.int64)
+
+    def _grow_rules(self, needed: int) -> None:
+        rows = self.rows
+        old_id, old_care, old_value = self.id, self.care, self.value
+        old_action, old_params, old_numerosity = self.rule_action, self.params, self.numerosity
+        self._allocate_rules(max(needed, 2 * len(old_id)), old_care.shape[1])
+        self.id[:rows], self.care[:rows], self.value[:rows] = old_id[:rows], old_care[:rows], old_value[:rows]
+        self.rule_action[:rows], self.numerosity[:rows] = old_action[:rows], old_numerosity[:rows]
+        self.params[:, :rows] = old_params[:, :rows]
+
+    @property
+    def full(self) -> bool:
+        return self.n == self.capacity
+
+    def add(self, r: StepRecord) -> None:
+        i = self.n
+        self.step[i] = r.step
+        self.sim_time[i] = r.sim_time
+        self.problem[i] = r.problem
+        self.reward[i] = r.reward
+        self.action[i] = r.action
+        self.decisions.append((r.action_name, r.chosen_by))
+        self.bits[i] = r.bits
+        self.pa[i] = r.prediction_array
+        if self.pose is not None:
+            self.pose[i] = r.pose
+        if self.ray_start is not None:
+            self.ray_start[i], self.ray_end[i], self.ray_fraction[i] = r.rays
+        m = r.rules
+        start, end = self.rows, self.rows + len(m.id)
+        if end > len(self.id):
+            self._grow_rules(end)
+        self.id[start:end] = m.id
+        self.care[start:end] = m.care
+        self.value[start:end] = m.value
+        self.rule_action[start:end] = m.action
+        self.params[:, start:end] = m.params
+        self.numerosity[start:end] = m.numerosity
+        self.rows = self.row_end[i] = end
+        for event in r.events:
+            self.events.append((r.step, event))
+        self.n = i + 1
+
+
+def _first_and_inverse(ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For ids (small non-negative integers): the position of each distinct id's first
+    occurrence, and for every position the index of its id among them (``np.unique``'s
+    return_index and return_inverse, in id order, without sorting)."""
+    if len(ids) == 0:
+        return ids.astype(np.intp), ids.astype(np.intp)
+    low = int(ids.min())
+    offset = ids - low
+    first_at = np.full(int(offset.max()) + 1, len(ids), dtype=np.intp)
+    np.minimum.at(first_at, offset, np.arange(len(ids)))
+    present = first_at < len(ids)
+    rank = np.cumsum(present) - 1
+    return first_at[present], rank[offset]
+
+
 class RerunRecorder(Recorder):
     """Writes every step of a run to ``path`` (an .rrd file)."""
 
     active = True
 
-    def __init__(self, path: str | Path, image_interval: int = 10, application: str = "ics-lab") -> None:
+    def __init__(self, path: str | Path, image_interval: int = DEFAULT_IMAGE_INTERVAL,
+                 application: str = "ics-lab") -> None:
         if image_interval < 0:
             raise IcsLabError(f"image interval {image_interval} is invalid: use 0 (no images) or more steps")
         self.rr = import_rerun()
@@ -57,8 +155,13 @@ class RerunRecorder(Recorder):
         self.image_interval = image_interval
         self.rec = self.rr.RecordingStream(application)
         self.rec.save(str(self.tmp_path))
-        self._trails: dict[int, list] = {}
-        self._rows: dict[str, list] | None = None
+        self._columns: dict[int, StepColumns] = {}  # per robot
+        self._trails: dict[int, list] = {}  # per robot: (problem, mode), points, last step
+        self._trail_rows: list[tuple] = []
+        self._figures: list[tuple] = []
+        self._images: list[tuple] = []
+        self._image_bytes = 0
+        self._last_step = 0
 
     @property
     def tmp_path(self) -> Path:
@@ -105,111 +208,178 @@ class RerunRecorder(Recorder):
         return rrb.Blueprint(rrb.Horizontal(rrb.Vertical(*left), rules, plots), collapse_panels=False)
 
     # -- steps ------------------------------------------------------------------------
-    # Steps are buffered and sent once per problem as columns (rerun's send_columns):
-    # one call per entity and problem instead of one per entity and step.
+    # Each robot's steps are written into preallocated columns (StepColumns) and sent
+    # with rerun's send_columns every FLUSH_STEPS steps and at the end: a few calls per
+    # entity, whatever the number of steps, and no per-step objects kept alive.
 
     def step(self, record: StepRecord) -> None:
-        buf = self._buffer
-        buf["step"].append(record.step)
-        buf["sim_time"].append(record.sim_time)
-        buf["problem"].append(record.problem)
-        buf["reward"].append(record.reward)
-        buf["decision"].append(f"{record.action_name} by {record.chosen_by}")
-        buf["bits"].append(record.bits)
-        buf["rules"].append(record.rules)
-        buf["pa"].append(np.nan_to_num(record.prediction_array, nan=0.0))
+        columns = self._columns.get(record.robot)
+        if columns is None:
+            columns = self._columns[record.robot] = StepColumns(record, FLUSH_STEPS)
+        columns.add(record)
         if record.pose is not None:
-            x, y, yaw = record.pose
-            buf["pose"].append((x, y, yaw))
-            if record.step % TRAIL_EVERY == 0:
-                trail = self._trails.setdefault(record.robot, [])
-                trail.append((x, y, 0.002))
-                del trail[:-TRAIL_LENGTH]
-        rays = getattr(record, "rays", None)
-        if rays is not None:
-            buf["rays"].append(rays)
-        for event in record.events:
-            buf["events"].append((record.step, event))
+            self._trail(record)
         if record.image is not None:
-            rr, rec = self.rr, self.rec
-            rec.set_time("step", sequence=record.step)
-            rec.set_time("sim_time", duration=record.sim_time)
-            rec.set_time("problem", sequence=record.problem)
-            rec.log(f"robot{record.robot}/camera", rr.Image(record.image))
+            self._images.append((record.robot, record.step, record.sim_time, record.problem, record.image))
+            self._image_bytes += record.image.nbytes
+        if columns.full or self._image_bytes >= FLUSH_IMAGE_BYTES:
+            self._flush()
 
-    @property
-    def _buffer(self) -> dict[str, list]:
-        if self._rows is None:
-            self._rows = {k: [] for k in ("step", "sim_time", "problem", "reward", "decision", "bits", "rules",
-                                          "pa", "pose", "rays", "events")}
-        return self._rows
+    def _trail(self, record: StepRecord) -> None:
+        key = (record.problem, record.mode)
+        trail = self._trails.get(record.robot)
+        if trail is None or trail[0] != key:  # a new problem starts a new trail
+            if trail is not None:
+                self._end_trail(record.robot, trail)
+            trail = self._trails[record.robot] = [key, [], 0]
+        points = trail[1]
+        points.append((record.pose[0], record.pose[1], 0.002))
+        if len(points) > TRAIL_LENGTH:
+            del points[0]
+        trail[2] = record.step
+        if record.step % TRAIL_EVERY == 0 and len(points) > 1:
+            self._trail_rows.append((record.robot, record.step, np.array(points)))
 
-    def _flush(self, robot: int = 0) -> None:
-        buf, self._rows = self._rows, None
-        if not buf or not buf["step"]:
-            return
+    def _end_trail(self, robot: int, trail: list) -> None:
+        if len(trail[1]) > 1:
+            self._trail_rows.append((robot, trail[2], np.array(trail[1])))
+
+    def _flush(self) -> None:
+        for robot, columns in self._columns.items():
+            if columns.n:
+                self._last_step = int(columns.step[columns.n - 1])
+                self._send_steps(robot, columns)
+        # rerun keeps (without copying) the arrays it was given until it has written them:
+        # the next steps go into new columns.
+        self._columns = {}
+        if self._trail_rows:
+            self._send_trails(self._trail_rows)
+            self._trail_rows = []
+        if self._figures:
+            self._send_figures(self._figures)
+            self._figures = []
+        if self._images:
+            self._send_images(self._images)
+            self._images, self._image_bytes = [], 0
+
+    def _index(self, steps, sim_times, problems) -> list:
+        """The three timelines (given as numpy arrays: rerun converts those at once)."""
+        rr = self.rr
+        return [rr.TimeColumn("step", sequence=np.asarray(steps)),
+                rr.TimeColumn("sim_time", duration=np.asarray(sim_times, dtype=float)),
+                rr.TimeColumn("problem", sequence=np.asarray(problems))]
+
+    def _send_steps(self, robot: int, c: "StepColumns") -> None:
         rr, rec = self.rr, self.rec
-        n = len(buf["step"])
-        index = [rr.TimeColumn("step", sequence=buf["step"]), rr.TimeColumn("sim_time", duration=buf["sim_time"]),
-                 rr.TimeColumn("problem", sequence=buf["problem"])]
+        n = c.n
+        index = self._index(c.step[:n], c.sim_time[:n], c.problem[:n])
         p = f"robot{robot}"
-        rec.send_columns(f"plots/{p}/reward", indexes=index, columns=rr.Scalars.columns(scalars=buf["reward"]))
-        rec.send_columns(f"{p}/decision", indexes=index, columns=rr.TextLog.columns(text=buf["decision"],
-                                                                                   level=["INFO"] * n))
-        n_bits = len(buf["bits"][0])
+        rec.send_columns(f"plots/{p}/reward", indexes=index, columns=rr.Scalars.columns(scalars=c.reward[:n]))
+        rec.send_columns(f"{p}/decision", indexes=index, columns=rr.TextLog.columns(
+            text=[f"{name} by {who}" for name, who in c.decisions],
+            level=["INFO"] * n))
+        # AnyValues columns are handed over as Arrow arrays: from numpy, rerun would
+        # convert them element by element.
+        n_bits = c.bits.shape[1]
         rec.send_columns(f"{p}/bits", indexes=index, columns=rr.AnyValues.columns(
-            bits=np.concatenate(buf["bits"]).astype(np.uint8)).partition([n_bits] * n))
-        rules = buf["rules"]
-        lengths = [len(r["id"]) for r in rules]
-        import pyarrow as pa
-
-        columns = {name: (pa.array([c for r in rules for c in r[name]], type=pa.string()) if name == "condition"
-                          else np.concatenate([np.asarray(r[name]) for r in rules]))
-                   for name in RULE_COLUMNS}
-        rec.send_columns(f"{p}/rules/match_set", indexes=index,
-                         columns=rr.AnyValues.columns(**columns).partition(lengths))
-        k = len(buf["pa"][0])
-        rec.send_columns(f"{p}/rules/prediction_array", indexes=index,
-                         columns=rr.Scalars.columns(scalars=np.concatenate(buf["pa"])).partition([k] * n))
-        if len(buf["pose"]) == n:
-            poses = np.array(buf["pose"])
-            translation = np.column_stack([poses[:, 0], poses[:, 1], np.zeros(n)])
+            bits=pa.array(c.bits[:n].ravel())).partition([n_bits] * n))
+        rows = int(c.row_end[n - 1])
+        lengths = np.diff(c.row_end[:n], prepend=0)
+        first, inverse = _first_and_inverse(c.id[:rows])  # each rule's text is made once
+        chars = conditions_to_chars(c.care[first], c.value[first], n_bits)
+        texts = pa.StringArray.from_buffers(len(first), pa.py_buffer(np.arange(len(first) + 1, dtype=np.int32)
+                                                                     * n_bits), pa.py_buffer(chars.tobytes()))
+        conditions = texts.take(pa.array(inverse))
+        chosen = np.repeat(c.action[:n], lengths)
+        values = {"id": c.id[:rows].astype(np.uint32), "condition": conditions,
+                  "action": c.rule_action[:rows].astype(np.uint16), "prediction": c.params[0, :rows],
+                  "error": c.params[1, :rows], "fitness": c.params[2, :rows],
+                  "numerosity": c.numerosity[:rows].astype(np.uint32),
+                  "in_action_set": (c.rule_action[:rows] == chosen).astype(np.uint8)}  # 1: in [A]
+        rec.send_columns(f"{p}/rules/match_set", indexes=index, columns=rr.AnyValues.columns(
+            **{name: values[name] if name == "condition" else pa.array(values[name]) for name in RULE_COLUMNS}
+        ).partition(lengths.tolist()))
+        k = c.pa.shape[1]
+        rec.send_columns(f"{p}/rules/prediction_array", indexes=index, columns=rr.Scalars.columns(
+            scalars=np.nan_to_num(c.pa[:n], nan=0.0).ravel()).partition([k] * n))
+        if c.pose is not None:
+            poses = c.pose[:n]
             half = poses[:, 2] / 2.0  # yaw about z as quaternions (x, y, z, w)
-            quaternion = np.column_stack([np.zeros(n), np.zeros(n), np.sin(half), np.cos(half)])
+            zeros = np.zeros(n)
             rec.send_columns(f"world/{p}", indexes=index, columns=rr.Transform3D.columns(
-                translation=translation, quaternion=quaternion))
-        if len(buf["rays"]) == n:
-            starts = np.concatenate([r[0] for r in buf["rays"]])
-            ends = np.concatenate([r[1] for r in buf["rays"]])
-            fraction = np.concatenate([r[2] for r in buf["rays"]])
-            per_step = len(buf["rays"][0][0])
-            colours = np.column_stack([255 * (1 - fraction), 200 * fraction, np.full(len(fraction), 60)]).astype(np.uint8)
+                translation=np.column_stack([poses[:, 0], poses[:, 1], zeros]),
+                quaternion=np.column_stack([zeros, zeros, np.sin(half), np.cos(half)])))
+        if c.ray_start is not None:
+            per_step = c.ray_start.shape[1]
+            starts = c.ray_start[:n].reshape(-1, 3)
+            ends = c.ray_end[:n].reshape(-1, 3)
+            fraction = c.ray_fraction[:n].ravel()
+            colours = np.column_stack([255 * (1 - fraction), 200 * fraction,
+                                       np.full(len(fraction), 60)]).astype(np.uint8)
             rec.send_columns(f"world/{p}/ir", indexes=index, columns=rr.Arrows3D.columns(
                 origins=starts, vectors=ends - starts, colors=colours).partition([per_step] * n))
             hit = fraction < 1.0
-            counts = hit.reshape(n, per_step).sum(axis=1)
             rec.send_columns(f"world/{p}/ir_hits", indexes=index, columns=rr.Points3D.columns(
-                positions=ends[hit]).partition(counts.tolist()))
-        if buf["events"]:
-            steps = [s for s, _ in buf["events"]]
-            texts = [t for _, t in buf["events"]]
+                positions=ends[hit]).partition(hit.reshape(n, per_step).sum(axis=1).tolist()))
+        if c.events:
+            steps = np.array([step for step, _ in c.events])
+            texts = [text for _, text in c.events]
             rec.send_columns(f"{p}/events", indexes=[rr.TimeColumn("step", sequence=steps)],
                              columns=rr.TextLog.columns(text=texts, level=["WARN" if "alarm" in t else "INFO"
                                                                            for t in texts]))
-        trail = self._trails.get(robot)
-        if trail and len(trail) > 1:
-            rec.set_time("step", sequence=buf["step"][-1])
-            rec.log(f"world/{p}/trail", rr.LineStrips3D([trail], colors=(70, 130, 200)))
+
+    def _send_trails(self, rows: list) -> None:
+        rr = self.rr
+        for robot in sorted({row[0] for row in rows}):
+            mine = [row for row in rows if row[0] == robot]
+            self.rec.send_columns(
+                f"world/robot{robot}/trail", indexes=[rr.TimeColumn("step", sequence=np.array([r[1] for r in mine]))],
+                columns=rr.LineStrips3D.columns(strips=[r[2] for r in mine], colors=[(70, 130, 200)] * len(mine)))
+
+    def _send_images(self, images: list) -> None:
+        rr = self.rr
+        groups: dict[tuple, list] = {}
+        for image in images:
+            groups.setdefault((image[0], image[4].shape), []).append(image)
+        for (robot, shape), group in groups.items():
+            height, width = shape[:2]
+            channels = shape[2] if len(shape) == 3 else 1
+            image_format = rr.components.ImageFormat(width=width, height=height,
+                                                     color_model={1: "L", 3: "RGB", 4: "RGBA"}[channels],
+                                                     channel_datatype="U8")
+            self.rec.send_columns(
+                f"robot{robot}/camera", indexes=self._index(*zip(*[g[1:4] for g in group])),
+                columns=rr.Image.columns(buffer=np.stack([g[4] for g in group]).reshape(len(group), -1),
+                                         format=[image_format] * len(group)))
 
     def end_problem(self, problem: int, mode: str, figures: dict[str, float]) -> None:
-        self._flush()
-        self.rec.set_time("problem", sequence=problem)
-        for name, value in figures.items():
-            if value == value:  # NaN: nothing to plot
-                self.rec.log(f"plots/{mode}/{name}", self.rr.Scalars(float(value)))
+        self._figures.append((problem, mode, figures))
+
+    def _send_figures(self, rows: list) -> None:
+        rr, rec = self.rr, self.rec
+        series: dict[str, tuple[list, list]] = {}
+        for problem, mode, figures in rows:
+            for name, value in figures.items():
+                if value == value:  # NaN: nothing to plot
+                    problems, values = series.setdefault(f"plots/{mode}/{name}", ([], []))
+                    problems.append(problem)
+                    values.append(float(value))
+        for entity, (problems, values) in series.items():
+            rec.send_columns(entity, indexes=[rr.TimeColumn("problem", sequence=problems)],
+                             columns=rr.Scalars.columns(scalars=values))
+
+    def fail(self, reason: str) -> None:
+        """Keep what was recorded, with the reason as the last event (a failed run is worth a look)."""
+        last = max((int(c.step[c.n - 1]) for c in self._columns.values() if c.n), default=self._last_step)
+        self.rec.set_time("step", sequence=last)
+        self.rec.log("robot0/events", self.rr.TextLog(reason, level="ERROR"))
+        self.close()
 
     def close(self) -> None:
         """Finish the file and move it into place (a run that failed leaves no half recording)."""
+        for robot, trail in self._trails.items():
+            self._end_trail(robot, trail)
+        self._trails = {}
         self._flush()
         self.rec.flush()
         self.rec.disconnect()

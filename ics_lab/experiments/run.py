@@ -20,7 +20,7 @@ import numpy as np
 
 import ics_lab
 from ics_lab.errors import ConfigError, UnknownNameError, did_you_mean
-from ics_lab.display.records import Recorder, StepRecord
+from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL, MatchSet, Recorder, StepRecord
 from ics_lab.experiments.results import write_table
 from ics_lab.files import write_text_atomic
 from ics_lab.ics.covering import SimilarityCovering
@@ -193,21 +193,16 @@ def run_problem(task, session: Session, explore: bool, recorder: Recorder | None
 
 def _record(recorder: Recorder, task, session: Session, obs, action: int, reward: float, explore: bool,
             clock: dict) -> None:
+    """Hand the recorder this step: copies only (the recorder formats and sends many steps at once)."""
     xcs = session.xcs
     step = xcs.last
     pop = xcs.pop
-    match = step.match_set[pop.alive[step.match_set]]
-    ids = pop.id[match]
-    texts = clock.setdefault("conditions", {})  # a classifier's condition never changes: format it once
-    conditions = []
-    for slot, cid in zip(match.tolist(), ids.tolist()):
-        text = texts.get(cid)
-        if text is None:
-            text = texts[cid] = pop.condition_text(slot)
-        conditions.append(text)
-    rules = {"id": ids, "condition": conditions, "action": pop.action[match], "prediction": pop.prediction[match],
-             "error": pop.error[match], "fitness": pop.fitness[match], "numerosity": pop.numerosity[match],
-             "in_action_set": (pop.action[match] == step.action).astype(np.uint8)}  # 1: in [A]
+    match = step.match_set
+    if pop.version != step.version:  # classifiers deleted since the match set was formed
+        match = match[pop.id[match] == step.match_ids]
+    # ndarray.take: a third of the time of fancy indexing on 2-D columns
+    rules = MatchSet(pop.id.take(match), pop.care.take(match, axis=0), pop.value.take(match, axis=0),
+                     pop.action.take(match), pop.params.take(match, axis=1)[:3], pop.numerosity.take(match))
     clock["step"] += 1
     interval = recorder.image_interval
     image = task.image() if interval and task.has_camera and clock["step"] % interval == 0 else None
@@ -215,40 +210,20 @@ def _record(recorder: Recorder, task, session: Session, obs, action: int, reward
     alarm = task.alarm()
     if alarm:
         events.append(alarm)
-    record = StepRecord(0, clock["step"], clock["problem"], "explore" if explore else "exploit",
-                        clock["step"] * getattr(getattr(task, "sim", None), "control_dt", 1.0),
-                        np.asarray(obs.bits), task.bit_names, obs.readings, rules, step.prediction_array,
-                        action, task.action_names[action], step.chosen_by, reward, task.pose(), image, events)
-    record.rays = task.rays()
-    recorder.step(record)
+    recorder.step(StepRecord(0, clock["step"], clock["problem"], "explore" if explore else "exploit",
+                             clock["step"] * clock["dt"], obs.bits, task.bit_names, obs.readings, rules,
+                             step.prediction_array, action, task.action_names[action], step.chosen_by, reward,
+                             task.pose(), image, events, task.rays()))
 
 
-def run(spec: RunSpec, out: str | Path | None = None, progress=None, overwrite: bool = False,
-        record: bool = False, image_interval: int = 10) -> RunResult:
-    """Run the protocol; with ``out``, write results.parquet/.csv, population.npz and run.json there.
-
-    A folder that already holds results is refused unless ``overwrite``; it is checked
-    before the run starts, so a bad folder costs nothing. ``record`` also writes
-    ``run.rrd`` there for the rerun viewer (camera frames every ``image_interval`` steps).
-    """
-    task, xcs, session = build(spec)
-    if out is not None:
-        claim_output(Path(out), overwrite)
-    recorder: Recorder = Recorder()
-    if record:
-        if out is None:
-            raise ConfigError("--record needs --out: the recording is written beside the results")
-        from ics_lab.display.rerun import RerunRecorder
-
-        recorder = RerunRecorder(Path(out) / "run.rrd", image_interval=image_interval)
-        recorder.begin_run(task, spec)
-    clock = {"step": 0, "problem": 0}
+def _protocol(spec: RunSpec, task, xcs, session: Session, recorder: Recorder, progress) -> dict[str, list]:
+    """The explore/exploit problem pairs of a run: the tidy table's columns."""
+    clock = {"step": 0, "problem": 0, "dt": getattr(getattr(task, "sim", None), "control_dt", 1.0)}
     names = ("run_id", "task", "teacher", "seed", "problem", "mode", "steps", "reward", "system_error",
              "macro_size", "micro_size", "teachings", "taught_steps", "rules_inserted", "rules_incremented",
              "goal")
     columns: dict[str, list] = {name: [] for name in names}
     metric_names: list[str] = []
-    start = time.perf_counter()
     for problem in range(1, spec.problems + 1):
         clock["problem"] = problem
         for mode in ("explore", "exploit"):
@@ -273,6 +248,34 @@ def run(spec: RunSpec, out: str | Path | None = None, progress=None, overwrite: 
                                                      "teachings": session.teachings, **metrics})
         if progress is not None:
             progress(problem)
+    return columns
+
+
+def run(spec: RunSpec, out: str | Path | None = None, progress=None, overwrite: bool = False,
+        record: bool = False, image_interval: int = DEFAULT_IMAGE_INTERVAL) -> RunResult:
+    """Run the protocol; with ``out``, write results.parquet/.csv, population.npz and run.json there.
+
+    A folder that already holds results is refused unless ``overwrite``; it is checked
+    before the run starts, so a bad folder costs nothing. ``record`` also writes
+    ``run.rrd`` there for the rerun viewer (camera frames every ``image_interval`` steps).
+    """
+    task, xcs, session = build(spec)
+    if out is not None:
+        claim_output(Path(out), overwrite)
+    recorder: Recorder = Recorder()
+    if record:
+        if out is None:
+            raise ConfigError("--record needs --out: the recording is written beside the results")
+        from ics_lab.display.rerun import RerunRecorder
+
+        recorder = RerunRecorder(Path(out) / "run.rrd", image_interval=image_interval)
+        recorder.begin_run(task, spec)
+    start = time.perf_counter()
+    try:
+        columns = _protocol(spec, task, xcs, session, recorder, progress)
+    except BaseException as exc:  # a failed or interrupted run keeps its recording, ending with the reason
+        recorder.fail(f"run stopped: {type(exc).__name__}: {exc}")
+        raise
     seconds = time.perf_counter() - start
     recorder.close()
     result = RunResult(spec, columns, xcs, seconds, tuple(task.summary_metrics))

@@ -1,9 +1,13 @@
 """MuJoCo through dm_control.mjcf: robots, arenas, stepping at the control rate, rendering.
 
 Headless by default: MUJOCO_GL=egl is set before mujoco is first imported, unless
-the user set it.
+the user set it. LP_NUM_THREADS=0 (unless set) makes Mesa's software renderer draw
+in the calling thread: for the small onboard camera images that is about 3 times
+faster than handing each frame to its worker threads (0.5 ms against 1.45 ms per
+64x48 frame during a run on 2 cores). Set it to a positive number for large images.
 """
 
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("LP_NUM_THREADS", "0")

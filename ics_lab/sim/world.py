@@ -174,12 +174,14 @@ class World:
         raw = self.data.sensordata[self._ir[robot]]
         return np.where(raw < 0.0, IR_RANGE, np.minimum(raw, IR_RANGE))
 
-    def ir_rays(self, robot: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Each IR ray's start and end point in the world, and its range as a fraction of IR_RANGE."""
+    def ir_rays(self, robot: int = 0, ranges: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each IR ray's start and end point in the world, and its range as a fraction of IR_RANGE
+        (``ranges``: the ones already read by ``ir``, if at hand)."""
         sites = self._ir_sites[robot]
-        starts = self.data.site_xpos[sites].copy()
+        starts = self.data.site_xpos[sites]  # a copy: fancy indexing
         directions = self.data.site_xmat[sites].reshape(-1, 3, 3)[:, :, 2]  # a rangefinder looks along +z
-        ranges = self.ir(robot)
+        if ranges is None:
+            ranges = self.ir(robot)
         return starts, starts + directions * ranges[:, None], ranges / IR_RANGE
 
     def wall_distance(self, robot: int = 0) -> float:

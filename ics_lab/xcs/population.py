@@ -59,6 +59,18 @@ def condition_to_text(care: int, value: int, n_bits: int) -> str:
     )
 
 
+def conditions_to_chars(care: np.ndarray, value: np.ndarray, n_bits: int) -> np.ndarray:
+    """Many conditions at once: (n, n_words) care/value words to an (n, n_bits) array of
+    ASCII codes, row i the text of condition i (as ``condition_to_text``)."""
+    def bits(words):
+        words = np.ascontiguousarray(words, dtype="<u8")
+        if words.ndim == 1:  # one word per condition
+            words = words[:, None]
+        return np.unpackbits(words.view(np.uint8), axis=1, bitorder="little")[:, :n_bits]
+
+    return np.where(bits(care) == 1, bits(value) + np.uint8(ord("0")), np.uint8(ord("#")))
+
+
 def text_to_condition(text: str) -> tuple[int, int]:
     """(care, value) of a ternary string; raises ValueError on other characters."""
     care = value = 0
