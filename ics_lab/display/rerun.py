@@ -68,7 +68,7 @@ class StepColumns:
             k = len(first.rays[0])
             self.ray_start, self.ray_end = np.empty((capacity, k, 3)), np.empty((capacity, k, 3))
             self.ray_fraction = np.empty((capacity, k))
-        self._allocate_rules(capacity * 16, first.rules.care.shape[1])
+        self._allocate_rules(capacity * 64, first.rules.care.shape[1])  # pages are touched only when used
         self.n = 0
         self.rows = 0
         self.decisions: list[tuple[str, str]] = []  # action name, who chose it
@@ -79,7 +79,7 @@ class StepColumns:
         self.care = np.empty((rows, n_words), dtype=np.uint64)
         self.value = np.empty((rows, n_words), dtype=np.uint64)
         self.rule_action = np.empty(rows, dtype=np.int64)
-        self.params = np.empty((3, rows), dtype=np.float32)  # exact to 7 digits, half the size
+        self.params = np.empty((3, rows))
         self.numerosity = np.empty(rows, dtype=np.int64)
 
     def _grow_rules(self, needed: int) -> None:
@@ -292,8 +292,10 @@ class RerunRecorder(Recorder):
         conditions = texts.take(pa.array(inverse))
         chosen = np.repeat(c.action[:n], lengths)
         values = {"id": c.id[:rows].astype(np.uint32), "condition": conditions,
-                  "action": c.rule_action[:rows].astype(np.uint16), "prediction": c.params[0, :rows],
-                  "error": c.params[1, :rows], "fitness": c.params[2, :rows],
+                  "action": c.rule_action[:rows].astype(np.uint16),
+                  # float32 is exact to 7 digits and halves the file
+                  "prediction": c.params[0, :rows].astype(np.float32),
+                  "error": c.params[1, :rows].astype(np.float32), "fitness": c.params[2, :rows].astype(np.float32),
                   "numerosity": c.numerosity[:rows].astype(np.uint32),
                   "in_action_set": (c.rule_action[:rows] == chosen).astype(np.uint8)}  # 1: in [A]
         rec.send_columns(f"{p}/rules/match_set", indexes=index, columns=rr.AnyValues.columns(
@@ -365,8 +367,8 @@ class RerunRecorder(Recorder):
                     problems.append(problem)
                     values.append(float(value))
         for entity, (problems, values) in series.items():
-            rec.send_columns(entity, indexes=[rr.TimeColumn("problem", sequence=problems)],
-                             columns=rr.Scalars.columns(scalars=values))
+            rec.send_columns(entity, indexes=[rr.TimeColumn("problem", sequence=np.array(problems))],
+                             columns=rr.Scalars.columns(scalars=np.array(values)))
 
     def fail(self, reason: str) -> None:
         """Keep what was recorded, with the reason as the last event (a failed run is worth a look)."""
