@@ -95,6 +95,27 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def cmd_compare(args) -> int:
+    from ics_lab.experiments.compare import compare
+    from ics_lab.experiments.sweep import Sweep, parse_grid
+
+    milestones = None
+    if args.milestones:
+        try:
+            milestones = [int(k) for k in args.milestones.split(",") if k.strip()]
+        except ValueError:
+            raise ConfigError(f"--milestones {args.milestones!r}: give exploit problems as integers, "
+                              "e.g. 50,100,200") from None
+    sweep = Sweep(_spec(args, args.task, problems=args.problems), tuple(args.teachers.split(",")), args.seeds,
+                  grid=parse_grid(args.task, args.grid), record=args.record, image_interval=args.image_interval)
+    text = compare(sweep, Path(args.out), milestones=milestones, workers=args.workers, backend=args.backend,
+                   address=args.ray_address, force=args.force, quiet=args.quiet)
+    print(text, end="")
+    print(f"wrote {args.out}/results.parquet, results.csv, summary.csv, tests.csv, curves.png, effort.png, "
+          f"runs/{' (with run.rrd: ics-lab view ' + args.out + '/runs/NAME)' if args.record != 'none' else ''}")
+    return 0
+
+
 def cmd_evaluate(args) -> int:
     _print_evaluation(_task_spec(args, args.task), args.policy, args.episodes, args.seed)
     return 0
@@ -183,6 +204,39 @@ def parser() -> argparse.ArgumentParser:
                    help=f"with --record: a camera frame every K steps (default {DEFAULT_IMAGE_INTERVAL}; 0: none)")
     _add_learning_options(r)
     r.set_defaults(func=cmd_run)
+
+    c = sub.add_parser("compare", help="compare teachers: a parallel, resumable sweep with statistics and plots",
+                       description="Runs every (teacher, grid setting, seed) combination as an independent run, "
+                       "in parallel, and compares the teachers: a tidy table of all runs, a summary (mean and "
+                       "95%% bootstrap interval of the task's main metric at milestones, teaching effort), "
+                       "pairwise Mann-Whitney U tests with effect sizes, and PNG plots. Run the same command "
+                       "again with the same --out to resume: finished runs are kept.")
+    c.add_argument("task", metavar="TASK", help="a task name (ics-lab tasks lists them)")
+    c.add_argument("--teachers", required=True, help="comma-separated teacher specs, e.g. none,oracle,noisy:0.2")
+    c.add_argument("--seeds", type=int, default=5, help="runs per teacher and setting: seeds 0..N-1 (default 5)")
+    c.add_argument("--problems", type=int, default=1000, help="explore+exploit problem pairs per run (default 1000)")
+    c.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2",
+                   help="also vary an option over values; repeatable (a run per combination). NAME is one of "
+                   "teaching.budget, teaching.steps, teaching.trigger, teaching.condition, teaching.prediction, "
+                   "teaching.error, teaching.fitness, covering, xcs.NAME, task.NAME")
+    c.add_argument("--milestones", default=None, metavar="K1,K2",
+                   help="exploit problems to summarise at (default: 50, 100, 200, 500, 1000, 5000 up to --problems)")
+    c.add_argument("--workers", type=int, default=None, help="parallel runs (default: the number of cores)")
+    c.add_argument("--backend", default="local", choices=("local", "ray"),
+                   help="local processes (default), or Ray tasks (pip install 'ics-lab[ray]')")
+    c.add_argument("--ray-address", default=None, metavar="ADDR",
+                   help="with --backend ray: an existing Ray cluster (e.g. ray://head:10001 or auto); "
+                   "default: start a local Ray")
+    c.add_argument("--record", nargs="?", const="all", default="none", choices=("none", "first", "all"),
+                   help="write run.rrd for the rerun viewer: for every run (--record or --record all), or only "
+                   "for seed 0 of each teacher and setting (--record first)")
+    c.add_argument("--image-interval", type=int, default=DEFAULT_IMAGE_INTERVAL, metavar="K",
+                   help=f"with --record: a camera frame every K steps (default {DEFAULT_IMAGE_INTERVAL}; 0: none)")
+    c.add_argument("--out", required=True, metavar="DIR", help="output folder (the same folder resumes a sweep)")
+    c.add_argument("--force", action="store_true", help="replace another sweep's results in --out")
+    c.add_argument("--quiet", action="store_true", help="no progress line")
+    _add_learning_options(c)
+    c.set_defaults(func=cmd_compare)
 
     rp = sub.add_parser("reproduce", help="the paper's Woods2 experiment (Table 1, Figs. 6 and 7)", description=
                         "Teaching against no teaching on Woods2 over seeds; writes the tidy table, a summary "

@@ -42,6 +42,7 @@ class Task(abc.ABC):
     max_steps: int
     xcs_defaults: ClassVar[dict[str, Any]] = {}  # XCS parameters suited to the task
     summary_metrics: ClassVar[tuple[str, ...]] = ("steps", "system_error")  # the first is the main one
+    lower_is_better: ClassVar[frozenset[str]] = frozenset({"steps", "system_error", "collisions"})
     baselines: ClassVar[tuple[str, ...]] = ()  # policies `ics-lab run` evaluates beside the learner
 
     @abc.abstractmethod

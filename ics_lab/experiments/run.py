@@ -52,10 +52,11 @@ class RunSpec:
     taught_error: float | None = None
     taught_fitness: float | None = None
     covering: str = "random"
+    label: str = ""  # a sweep's setting (e.g. "xcs.N=400"), so that run ids stay unique
 
     @property
     def run_id(self) -> str:
-        return f"{self.task}-{self.teacher}-s{self.seed}"
+        return f"{self.task}-{self.teacher}{'-' + self.label if self.label else ''}-s{self.seed}"
 
     def validate(self) -> None:
         if not isinstance(self.problems, int) or self.problems < 1:

@@ -1,0 +1,256 @@
+"""Comparing teachers: a sweep's tidy table, its summary, pairwise tests and plots.
+
+- ``results``: every run's rows (the run schema) plus ``setting`` (the grid point,
+  "" without a grid) and the option columns (``teaching.budget``, ``xcs.N``, ...).
+- ``summary``: per setting, teacher, metric and milestone k: the runs' mean of the
+  metric over the 50 exploit problems up to k, with a 95% percentile-bootstrap
+  interval, and the teaching effort the runs used (teachings and taught steps, means).
+- ``tests``: per setting and milestone, every pair of teachers compared on the main
+  metric by a two-sided Mann-Whitney U test, with the common-language effect size
+  P(a > b), the rank-biserial correlation, and Holm-adjusted p-values.
+- ``curves.png`` (learning curves with bands) and ``effort.png`` (the main metric
+  against the teaching effort, one point per run).
+"""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+
+from ics_lab.errors import ConfigError
+from ics_lab.experiments.results import read_table, to_arrow, write_table
+from ics_lab.experiments.stats import bootstrap_interval, holm, mann_whitney
+from ics_lab.experiments.summary import WINDOW, mean_interval, milestones_for, moving_average
+from ics_lab.experiments.sweep import Sweep, SweepResult, execute_sweep, option_values
+from ics_lab.files import atomic_path
+from ics_lab.plugins import load_task
+
+ALPHA = 0.05
+
+
+def collect(out: Path, sweep: Sweep) -> pa.Table:
+    """Every run's rows, in the sweep's order, with the setting and option columns."""
+    grid_names = list(sweep.grid)
+    tables = []
+    for job in sweep.jobs():
+        table = read_table(Path(out) / "runs" / job.name / "results.parquet")
+        n = table.num_rows
+        table = table.append_column("setting", pa.array([job.setting] * n, pa.string()))
+        for name, value in option_values(job.spec, grid_names).items():
+            table = table.append_column(name, pa.array([value] * n))
+        tables.append(table)
+    table = pa.concat_tables(tables, promote_options="default")
+    return table.replace_schema_metadata(to_arrow({"x": [0]}).schema.metadata)
+
+
+def run_curves(table: pa.Table, metric: str, window: int = WINDOW) -> dict[tuple[str, str], dict]:
+    """Per (setting, teacher): the runs' moving-average curves over exploit problems
+    (``curves``: runs x problems) and each run's final teachings and taught steps."""
+    columns = {name: table[name].to_pylist() for name in ("setting", "teacher", "run_id", "mode")}
+    values = table[metric].to_numpy(zero_copy_only=False).astype(float)
+    problems = table["problem"].to_numpy()
+    teachings = table["teachings"].to_numpy()
+    taught = table["taught_steps"].to_numpy()
+    rows_of: dict[tuple[str, str], dict[str, list[int]]] = {}
+    for i, (setting, teacher, run_id) in enumerate(zip(columns["setting"], columns["teacher"], columns["run_id"])):
+        rows_of.setdefault((setting, teacher), {}).setdefault(run_id, []).append(i)
+    out = {}
+    for key, runs in rows_of.items():
+        series, effort = [], []
+        for rows in runs.values():
+            rows = np.array(rows)
+            exploit = rows[[columns["mode"][i] == "exploit" for i in rows]]
+            exploit = exploit[np.argsort(problems[exploit], kind="stable")]
+            series.append(moving_average(values[exploit], window))
+            effort.append((float(teachings[rows].max()), float(taught[rows].max())))  # both only grow
+        length = min(len(s) for s in series)
+        out[key] = {"curves": np.array([s[:length] for s in series]), "effort": np.array(effort),
+                    "runs": list(runs)}
+    return out
+
+
+def summarize_sweep(table: pa.Table, metrics, milestones) -> list[dict]:
+    rows = []
+    for metric in metrics:
+        for (setting, teacher), group in run_curves(table, metric).items():
+            curves, effort = group["curves"], group["effort"]
+            for k in milestones:
+                if k > curves.shape[1]:
+                    continue
+                mean, low, high = bootstrap_interval(curves[:, k - 1])
+                rows.append({"setting": setting, "teacher": teacher, "metric": metric, "problem": k,
+                             "runs": curves.shape[0], "mean": mean, "ci_low": low, "ci_high": high,
+                             "teachings": float(effort[:, 0].mean()), "taught_steps": float(effort[:, 1].mean())})
+    return rows
+
+
+def pairwise_tests(table: pa.Table, metric: str, milestones, lower_is_better: bool) -> list[dict]:
+    groups = run_curves(table, metric)
+    rows = []
+    for setting in dict.fromkeys(s for s, _ in groups):
+        teachers = [t for s, t in groups if s == setting]
+        for k in milestones:
+            family = []
+            for a, b in itertools.combinations(teachers, 2):
+                ca, cb = groups[(setting, a)]["curves"], groups[(setting, b)]["curves"]
+                if k > min(ca.shape[1], cb.shape[1]):
+                    continue
+                test = mann_whitney(ca[:, k - 1], cb[:, k - 1])
+                family.append({"setting": setting, "metric": metric, "problem": k, "teacher_a": a, "teacher_b": b,
+                               **test})
+            for row, adjusted in zip(family, holm([r["p"] for r in family])):
+                row["p_holm"] = float(adjusted)
+                better = ""
+                if adjusted < ALPHA and row["median_a"] != row["median_b"]:
+                    a_better = (row["median_a"] < row["median_b"]) == lower_is_better
+                    better = row["teacher_a"] if a_better else row["teacher_b"]
+                row["better"] = better
+            rows += family
+    return rows
+
+
+def _rows_table(rows: list[dict]) -> pa.Table:
+    return to_arrow({k: [r[k] for r in rows] for k in rows[0]}) if rows else to_arrow({"empty": []})
+
+
+def plot_sweep_curves(table: pa.Table, metric: str, path: Path, title: str) -> None:
+    plt = _pyplot()
+    groups = run_curves(table, metric)
+    settings = list(dict.fromkeys(s for s, _ in groups))
+    fig, axes = _panels(plt, len(settings))
+    for ax, setting in zip(axes, settings):
+        for (s, teacher), group in groups.items():
+            if s != setting:
+                continue
+            curves = group["curves"]
+            x = np.arange(1, curves.shape[1] + 1)
+            bands = np.array([mean_interval(curves[:, i]) for i in range(curves.shape[1])])
+            ax.plot(x, bands[:, 0], label=f"{teacher} ({curves.shape[0]} runs)")
+            ax.fill_between(x, bands[:, 1], bands[:, 2], alpha=0.25)
+        ax.set_xlabel("exploit problem")
+        ax.set_ylabel(metric)
+        ax.grid(linestyle=":", linewidth=0.6)
+        ax.set_title(setting or "all runs", fontsize=9)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"{title}: {metric} (moving average over {WINDOW} exploit problems; bands: 95% t-interval "
+                 "over runs)", fontsize=10)
+    _save(plt, fig, path)
+
+
+def plot_effort(table: pa.Table, metric: str, k: int, path: Path, title: str) -> None:
+    plt = _pyplot()
+    groups = run_curves(table, metric)
+    settings = list(dict.fromkeys(s for s, _ in groups))
+    fig, axes = _panels(plt, len(settings))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    teachers = list(dict.fromkeys(t for _, t in groups))
+    for ax, setting in zip(axes, settings):
+        for (s, teacher), group in groups.items():
+            if s != setting or k > group["curves"].shape[1]:
+                continue
+            colour = colours[teachers.index(teacher) % len(colours)]
+            y = group["curves"][:, k - 1]
+            x = group["effort"][:, 1]
+            ax.scatter(x, y, color=colour, alpha=0.5, s=18)
+            mean, low, high = bootstrap_interval(y)
+            ax.errorbar([x.mean()], [mean], yerr=[[mean - low], [high - mean]] if low == low else None,
+                        color=colour, marker="D", capsize=4, label=f"{teacher} (mean, 95% bootstrap)")
+        ax.set_xlabel("taught steps used per run")
+        ax.set_ylabel(f"{metric} at exploit problem {k}")
+        ax.grid(linestyle=":", linewidth=0.6)
+        ax.set_title(setting or "all runs", fontsize=9)
+        ax.legend(fontsize=8)
+    fig.suptitle(f"{title}: performance against teaching effort (one point per run)", fontsize=10)
+    _save(plt, fig, path)
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _panels(plt, n: int):
+    cols = min(n, 3)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.0 * rows), squeeze=False)
+    for ax in axes.ravel()[n:]:
+        ax.set_visible(False)
+    return fig, list(axes.ravel()[:n])
+
+
+def _save(plt, fig, path: Path) -> None:
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    plt.close(fig)
+
+
+def format_comparison(summary: list[dict], tests: list[dict], metric: str, lower_is_better: bool) -> str:
+    lines = []
+    rows = [r for r in summary if r["metric"] == metric]
+    milestones = sorted({r["problem"] for r in rows})
+    goal = "lower is better" if lower_is_better else "higher is better"
+    for setting in dict.fromkeys(r["setting"] for r in rows):
+        lines.append(f"{setting or 'all runs'}: {metric} ({goal}; mean over the {WINDOW} exploit problems up to k, "
+                     "95% bootstrap interval over runs)")
+        lines.append(f"  {'teacher':<22}{'runs':>5}" + "".join(f"{'k=' + str(k):>24}" for k in milestones)
+                     + f"{'teachings':>11}{'taught steps':>14}")
+        for teacher in dict.fromkeys(r["teacher"] for r in rows if r["setting"] == setting):
+            cells = {r["problem"]: r for r in rows if r["setting"] == setting and r["teacher"] == teacher}
+            first = next(iter(cells.values()))
+            text = "".join(f"{_cell(cells.get(k)):>24}" for k in milestones)
+            lines.append(f"  {teacher:<22}{first['runs']:>5}{text}{first['teachings']:>11.1f}"
+                         f"{first['taught_steps']:>14.1f}")
+        last = max(milestones)
+        pairs = [t for t in tests if t["setting"] == setting and t["problem"] == last]
+        if pairs:
+            lines.append(f"  Mann-Whitney U at k={last} (two-sided; p Holm-adjusted; A = P(a > b)):")
+            for t in pairs:
+                verdict = f"better: {t['better']}" if t["better"] else "no significant difference"
+                lines.append(f"    {t['teacher_a']} vs {t['teacher_b']}: U={t['U']:.1f}, p={t['p']:.3g}, "
+                             f"p_holm={t['p_holm']:.3g}, A={t['prob_a_greater']:.2f}, "
+                             f"rank-biserial={t['rank_biserial']:+.2f}; {verdict}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _cell(row) -> str:
+    if row is None:
+        return ""
+    if row["ci_low"] != row["ci_low"]:  # one run: no interval
+        return f"{row['mean']:.3f}"
+    return f"{row['mean']:.3f} [{row['ci_low']:.3f}, {row['ci_high']:.3f}]"
+
+
+def compare(sweep: Sweep, out: Path, *, milestones=None, workers=None, backend: str = "local",
+            address: str | None = None, force: bool = False, quiet: bool = False, stream=None) -> str:
+    """Run the sweep (resuming in ``out``), then write the table, summary, tests and plots; returns the text."""
+    task_cls = load_task(sweep.base.task)
+    milestones = sorted(set(milestones or milestones_for(sweep.base.problems)))
+    bad = [k for k in milestones if not 1 <= k <= sweep.base.problems]
+    if bad:
+        raise ConfigError(f"--milestones {bad[0]}: a milestone is an exploit problem from 1 to --problems "
+                          f"({sweep.base.problems})")
+    result: SweepResult = execute_sweep(sweep, out, workers=workers, backend=backend, address=address,
+                                        force=force, quiet=quiet, stream=stream)
+    out = Path(out)
+    table = collect(out, sweep)
+    metric = task_cls.summary_metrics[0]
+    lower = metric in task_cls.lower_is_better
+    summary = summarize_sweep(table, task_cls.summary_metrics, milestones)
+    tests = pairwise_tests(table, metric, milestones, lower)
+    write_table(_rows_table(summary), out / "summary")
+    write_table(_rows_table(tests), out / "tests")
+    plot_sweep_curves(table, metric, out / "curves.png", sweep.base.task)
+    plot_effort(table, metric, max(milestones), out / "effort.png", sweep.base.task)
+    write_table(table, out / "results")  # last: the complete table of a complete sweep
+    text = format_comparison(summary, tests, metric, lower)
+    return text + (f"{len(result.jobs)} runs ({result.kept} kept from before, {result.computed} run now in "
+                   f"{result.seconds:.1f} s)\n")

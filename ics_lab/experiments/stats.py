@@ -1,0 +1,70 @@
+"""Statistics for comparing teachers: bootstrap intervals, Mann-Whitney U with effect sizes, Holm.
+
+Every function is deterministic: the bootstrap draws from its own seeded generator.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats
+
+RESAMPLES = 9999
+
+
+def bootstrap_interval(samples, level: float = 0.95, resamples: int = RESAMPLES,
+                       seed: int = 0) -> tuple[float, float, float]:
+    """Mean and the percentile-bootstrap interval of the mean (NaNs dropped).
+
+    Fewer than two samples give no interval (NaN bounds); equal samples give a
+    zero-width one.
+    """
+    x = np.asarray(samples, dtype=float)
+    x = x[~np.isnan(x)]
+    if x.size == 0:
+        return float("nan"), float("nan"), float("nan")
+    mean = float(x.mean())
+    if x.size < 2:
+        return mean, float("nan"), float("nan")
+    if np.all(x == x[0]):
+        return mean, mean, mean
+    result = stats.bootstrap((x,), np.mean, confidence_level=level, n_resamples=resamples, method="percentile",
+                             random_state=np.random.default_rng(seed), vectorized=True)
+    return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+def mann_whitney(a, b) -> dict[str, float]:
+    """Two-sided Mann-Whitney U test of samples ``a`` and ``b`` (NaNs dropped).
+
+    ``U`` counts the pairs where a > b (ties count half); ``p`` is exact for small
+    samples without ties (scipy's choice). Effect sizes: ``prob_a_greater`` (the
+    common-language effect size U / (n_a n_b)) and ``rank_biserial`` (2 * that - 1,
+    from -1: every b above every a, to +1: every a above every b).
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    a, b = a[~np.isnan(a)], b[~np.isnan(b)]
+    out = {"n_a": int(a.size), "n_b": int(b.size), "median_a": float(np.median(a)) if a.size else float("nan"),
+           "median_b": float(np.median(b)) if b.size else float("nan")}
+    if a.size == 0 or b.size == 0:
+        return {**out, "U": float("nan"), "p": float("nan"), "prob_a_greater": float("nan"),
+                "rank_biserial": float("nan")}
+    if np.all(np.concatenate([a, b]) == a[0]):  # nothing to tell apart
+        return {**out, "U": a.size * b.size / 2, "p": 1.0, "prob_a_greater": 0.5, "rank_biserial": 0.0}
+    test = stats.mannwhitneyu(a, b, alternative="two-sided")
+    prob = float(test.statistic) / (a.size * b.size)
+    return {**out, "U": float(test.statistic), "p": float(test.pvalue), "prob_a_greater": prob,
+            "rank_biserial": 2 * prob - 1}
+
+
+def holm(pvalues) -> np.ndarray:
+    """Holm's step-down adjustment of a family of p-values (NaNs stay NaN)."""
+    p = np.asarray(pvalues, dtype=float)
+    adjusted = np.full(p.shape, np.nan)
+    valid = np.flatnonzero(~np.isnan(p))
+    order = valid[np.argsort(p[valid], kind="stable")]
+    m = len(order)
+    running = 0.0
+    for rank, i in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p[i]))
+        adjusted[i] = running
+    return adjusted

@@ -1,0 +1,276 @@
+"""Comparing teachers: sweeps (parallel, resumable, any backend), their statistics and their errors."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from ics_lab.errors import ConfigError, IcsLabError, UnknownNameError
+from ics_lab.experiments.compare import compare
+from ics_lab.experiments.run import RunSpec
+from ics_lab.experiments.stats import bootstrap_interval, holm, mann_whitney
+from ics_lab.experiments.sweep import Sweep, parse_grid
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = Sweep(RunSpec("woods2", problems=30), ("none", "oracle"), 2)
+
+
+def _cli(*args, **kwargs) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ics_lab.cli", *args], capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)}, **kwargs)
+
+
+def _same_table(a_path: Path, b_path: Path) -> bool:
+    """Equal schemas and values, NaN equal to NaN (pyarrow's equals says NaN != NaN)."""
+    a, b = pq.read_table(a_path), pq.read_table(b_path)
+    if a.schema != b.schema or a.num_rows != b.num_rows:
+        return False
+    for name in a.column_names:
+        x, y = a[name].to_numpy(zero_copy_only=False), b[name].to_numpy(zero_copy_only=False)
+        if x.dtype.kind == "f":
+            if not np.array_equal(x, y, equal_nan=True):
+                return False
+        elif x.tolist() != y.tolist():
+            return False
+    return True
+
+
+def _snapshot(folder: Path) -> dict[str, tuple[bytes, int]]:
+    return {str(p.relative_to(folder)): (p.read_bytes(), p.stat().st_mtime_ns)
+            for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+# -- statistics against hand-computed cases ------------------------------------------
+
+
+def test_mann_whitney_by_hand():
+    separated = mann_whitney([1, 2, 3], [4, 5, 6])
+    assert separated["U"] == 0 and separated["prob_a_greater"] == 0 and separated["rank_biserial"] == -1
+    assert separated["p"] == pytest.approx(2 / 20)  # exact: 2 of the C(6,3) = 20 orderings are as extreme
+    interleaved = mann_whitney([1, 3, 5], [2, 4, 6])
+    # pairs with a > b: (3,2), (5,2), (5,4) -> U = 3; P(U <= 3) = (1+1+2+3)/20 under H0, two-sided 0.7
+    assert interleaved["U"] == 3 and interleaved["prob_a_greater"] == pytest.approx(1 / 3)
+    assert interleaved["rank_biserial"] == pytest.approx(-1 / 3) and interleaved["p"] == pytest.approx(0.7)
+    assert interleaved["median_a"] == 3 and interleaved["median_b"] == 4
+    same = mann_whitney([2, 2], [2, 2, 2])
+    assert same["p"] == 1.0 and same["prob_a_greater"] == 0.5 and same["U"] == 3
+    assert np.isnan(mann_whitney([], [1.0])["p"])
+
+
+def test_holm_by_hand():
+    # sorted: 0.01 * 3 = 0.03, 0.03 * 2 = 0.06, 0.04 * 1 = 0.04 -> kept monotone: 0.06
+    assert holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
+    assert holm([0.5, 0.9]) == pytest.approx([1.0, 1.0])  # capped at 1
+    adjusted = holm([0.02, float("nan")])
+    assert adjusted[0] == pytest.approx(0.02) and np.isnan(adjusted[1])
+
+
+def test_bootstrap_interval_by_hand():
+    # Resampled means of [0, 10] are 0, 5 or 10 with probabilities 1/4, 1/2, 1/4: the 95% interval is [0, 10].
+    assert bootstrap_interval([0.0, 10.0]) == pytest.approx((5.0, 0.0, 10.0))
+    assert bootstrap_interval([3.0, 3.0, 3.0]) == (3.0, 3.0, 3.0)
+    mean, low, high = bootstrap_interval([4.0])
+    assert mean == 4.0 and np.isnan(low) and np.isnan(high)  # one run: no interval
+    x = np.random.default_rng(1).normal(10, 2, 40)
+    mean, low, high = bootstrap_interval(x)
+    assert low < mean < high and high - low == pytest.approx(2 * 1.96 * 2 / np.sqrt(40), rel=0.3)
+    assert bootstrap_interval(x) == (mean, low, high)  # deterministic
+
+
+# -- sweeps ------------------------------------------------------------------------------
+
+
+def test_grid_and_jobs():
+    grid = parse_grid("woods2", ["xcs.N=400,800", "teaching.budget=10,-1"])
+    assert grid == {"xcs.N": [400, 800], "teaching.budget": [10, None]}
+    sweep = Sweep(RunSpec("woods2", problems=5), ("none", "noisy:0.2"), 2, grid=grid, record="first")
+    jobs = sweep.jobs()
+    assert len(jobs) == 2 * 2 * 2 * 2 and len({j.name for j in jobs}) == len(jobs)
+    first = jobs[0]
+    assert first.spec.xcs == {"N": 400} and first.spec.teachings == 10 and first.setting == "xcs.N=400 teaching.budget=10"
+    assert [j.record for j in jobs[:4]] == [True, False, True, False]  # seed 0 of every teacher and setting
+    assert len({j.spec.run_id for j in jobs}) == len(jobs)
+    assert "noisy_0.2-xcs.N=800,teaching.budget=None-s1" in {j.name for j in jobs}
+
+
+@pytest.mark.parametrize("pairs, needle", [
+    (["xcs.N"], "is not NAME=V1,V2"),
+    (["xcs.Q=1,2"], "unknown XCS parameter 'Q'"),
+    (["task.arena=square"], "has no option 'arena'"),
+    (["teaching.budget=ten"], "'ten' is not an int"),
+    (["budget=1,2"], "unknown option 'budget'"),
+    (["xcs.N=400,400"], "repeats a value"),
+    (["xcs.N="], "has no values"),
+])
+def test_grid_errors(pairs, needle):
+    with pytest.raises(IcsLabError, match=needle):
+        parse_grid("woods2", pairs)
+
+
+@pytest.fixture(scope="module")
+def small_sweep(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "one-worker"
+    text = compare(SMALL, out, workers=1, quiet=True)
+    return out, text
+
+
+def test_compare_writes_tables_and_plots(small_sweep):
+    out, text = small_sweep
+    for name in ("results.parquet", "results.csv", "summary.parquet", "summary.csv", "tests.parquet", "tests.csv",
+                 "curves.png", "effort.png", "sweep.json"):
+        assert (out / name).is_file(), name
+    table = pq.read_table(out / "results.parquet")
+    assert table.num_rows == 4 * 30 * 2 and set(table["teacher"].to_pylist()) == {"none", "oracle"}
+    for column in ("run_id", "seed", "problem", "mode", "steps", "teachings", "taught_steps", "setting",
+                   "teaching.budget", "teaching.steps", "teaching.trigger", "covering"):
+        assert column in table.column_names, column
+    summary = pq.read_table(out / "summary.parquet").to_pylist()
+    oracle = [r for r in summary if r["teacher"] == "oracle" and r["metric"] == "steps"][0]
+    assert oracle["runs"] == 2 and oracle["problem"] == 30 and oracle["teachings"] == 30  # every pair taught
+    assert oracle["ci_low"] <= oracle["mean"] <= oracle["ci_high"]
+    tests = pq.read_table(out / "tests.parquet").to_pylist()
+    assert [(t["teacher_a"], t["teacher_b"]) for t in tests] == [("none", "oracle")]
+    assert "Mann-Whitney U at k=30" in text and "none vs oracle" in text and "oracle" in text
+    assert (out / "curves.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_same_results_with_one_or_two_workers(small_sweep, tmp_path):
+    out, _ = small_sweep
+    compare(SMALL, tmp_path / "two", workers=2, quiet=True)
+    assert _same_table(tmp_path / "two" / "results.parquet", out / "results.parquet")
+    assert (tmp_path / "two" / "summary.csv").read_text() == (out / "summary.csv").read_text()
+
+
+def test_same_results_with_the_ray_backend(small_sweep, tmp_path):
+    import ray
+
+    out, _ = small_sweep
+    try:
+        compare(SMALL, tmp_path / "ray", workers=2, backend="ray", quiet=True)
+    finally:
+        ray.shutdown()
+    assert _same_table(tmp_path / "ray" / "results.parquet", out / "results.parquet")
+    runs = sorted(p.name for p in (tmp_path / "ray" / "runs").iterdir())
+    assert runs == sorted(p.name for p in (out / "runs").iterdir())
+    assert (tmp_path / "ray" / "runs" / runs[0] / "population.npz").read_bytes() == \
+        (out / "runs" / runs[0] / "population.npz").read_bytes()
+
+
+def test_resume_after_sigkill_keeps_finished_runs_and_gives_the_same_table(tmp_path):
+    args = ["compare", "woods2", "--teachers", "none,oracle", "--seeds", "3", "--problems", "300", "--workers", "1"]
+    proc = subprocess.Popen([sys.executable, "-m", "ics_lab.cli", *args, "--out", str(tmp_path / "killed")],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    runs = tmp_path / "killed" / "runs"
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list(runs.glob("*/run.json"))) < 2:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGKILL)  # the process and any worker, at once
+    proc.wait()
+    finished = {p.parent.name: p.stat().st_mtime_ns for p in runs.glob("*/run.json")}
+    assert 2 <= len(finished) < 6, "the kill should land mid-sweep"
+    assert not (tmp_path / "killed" / "results.parquet").exists()
+    resumed = _cli(*args, "--out", str(tmp_path / "killed"))
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"{len(finished)} already finished" in resumed.stderr
+    assert {p.parent.name: p.stat().st_mtime_ns for p in runs.glob("*/run.json") if p.parent.name in finished} \
+        == finished  # kept, not redone
+    whole = _cli(*args[:-1], "2", "--out", str(tmp_path / "whole"))  # uninterrupted, and on 2 workers
+    assert whole.returncode == 0, whole.stderr
+    assert _same_table(tmp_path / "killed" / "results.parquet", tmp_path / "whole" / "results.parquet")
+    assert not list((tmp_path / "killed").rglob("*.tmp")), "no half-written file is left"
+
+
+def test_a_failed_run_is_reported_and_redone(tmp_path, monkeypatch):
+    import ics_lab.experiments.sweep as sweep_module
+
+    real = sweep_module.run
+
+    def flaky(spec, out, **kwargs):
+        if spec.teacher == "oracle" and spec.seed == 1:
+            raise RuntimeError("disk trouble")
+        return real(spec, out, **kwargs)
+
+    monkeypatch.setattr(sweep_module, "run", flaky)
+    with pytest.raises(IcsLabError, match=r"1 of 4 runs failed \(the first: oracle-s1: RuntimeError: disk trouble\)"):
+        compare(SMALL, tmp_path, workers=1, quiet=True)
+    assert "disk trouble" in (tmp_path / "runs" / "oracle-s1" / "error.txt").read_text()
+    assert len(list(tmp_path.glob("runs/*/run.json"))) == 3 and not (tmp_path / "results.parquet").exists()
+    monkeypatch.setattr(sweep_module, "run", real)
+    text = compare(SMALL, tmp_path, workers=1, quiet=True)
+    assert "3 kept from before, 1 run now" in text and not (tmp_path / "runs" / "oracle-s1" / "error.txt").exists()
+
+
+def test_progress_line_names_done_running_left(tmp_path):
+    import io
+
+    stream = io.StringIO()
+    compare(SMALL, tmp_path, workers=1, stream=stream)
+    lines = stream.getvalue().splitlines()
+    assert lines[0].startswith("4 runs (2 teachers x 1 settings x 2 seeds x 30 problems), 0 already finished")
+    assert "runs: 1/4 done, 0 running, 3 left" in lines[1] and "to go" in lines[1]
+    assert lines[-1].startswith("runs: 4/4 done, 0 running, 0 left")
+
+
+# -- bad input: a clear error, and nothing already there is touched ----------------------
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--teachers", "none,orakle"], "unknown teacher 'orakle'"),
+    (["--teachers", "none,noisy:abc"], "noisy:abc"),
+    (["--teachers", "noisy:0.2:base=none:x=1"], "noisy has no parameter 'x'; it takes rate, base"),
+    (["--teachers", ","], "--teachers is empty"),
+    (["--teachers", "none", "--seeds", "0"], "--seeds 0"),
+    (["--teachers", "none", "--grid", "xcs.N=x"], "xcs N"),
+    (["--teachers", "none", "--milestones", "0"], "--milestones 0"),
+    (["--teachers", "none", "--milestones", "a"], "--milestones 'a'"),
+    (["--teachers", "none", "--workers", "0"], "--workers 0"),
+    (["--teachers", "none", "--ray-address", "auto"], "--ray-address needs --backend ray"),
+])
+def test_cli_bad_input(tmp_path, args, needle):
+    proc = _cli("compare", "woods2", "--problems", "5", *args, "--out", str(tmp_path / "out"))
+    assert proc.returncode == 2 and needle in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    assert not (tmp_path / "out").exists()  # refused before anything was written
+
+
+def test_another_sweeps_folder_is_refused_untouched(small_sweep):
+    out, _ = small_sweep
+    before = _snapshot(out)
+    proc = _cli("compare", "woods2", "--teachers", "none,noisy:0.2", "--seeds", "2", "--problems", "30",
+                "--out", str(out))
+    assert proc.returncode == 2 and "holds another sweep's results (teachers is" in proc.stderr
+    assert _snapshot(out) == before
+
+
+def test_a_runs_folder_is_refused_untouched(tmp_path):
+    run = _cli("run", "woods2", "--problems", "3", "--quiet", "--out", str(tmp_path / "r"))
+    assert run.returncode == 0, run.stderr
+    before = _snapshot(tmp_path / "r")
+    proc = _cli("compare", "woods2", "--teachers", "none", "--problems", "3", "--out", str(tmp_path / "r"))
+    assert proc.returncode == 2 and "already holds results that are not this sweep's" in proc.stderr
+    assert _snapshot(tmp_path / "r") == before
+
+
+def test_ray_backend_missing_is_a_clear_error(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # as if Ray were not installed
+    with pytest.raises(IcsLabError, match=r"--backend ray needs Ray: pip install 'ics-lab\[ray\]'"):
+        compare(Sweep(RunSpec("woods2", problems=2), ("none",), 1), tmp_path, backend="ray", quiet=True)
+
+
+def test_sweep_json_describes_the_sweep(small_sweep):
+    out, _ = small_sweep
+    meta = json.loads((out / "sweep.json").read_text())
+    assert meta["teachers"] == ["none", "oracle"] and meta["seeds"] == 2 and meta["base"]["problems"] == 30
+    with pytest.raises(ConfigError, match="record"):
+        Sweep(RunSpec("woods2"), ("none",), 1, record="some")
+    with pytest.raises(UnknownNameError, match="backend"):
+        compare(SMALL, out, backend="slurm", quiet=True)
