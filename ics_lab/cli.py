@@ -89,7 +89,7 @@ def cmd_reproduce(args) -> int:
 
     text = reproduce(Path(args.out), teachers=args.teachers.split(","), seeds=args.seeds,
                      problems=args.problems, workers=args.workers, base=_spec(args, args.task),
-                     overwrite=args.force)
+                     overwrite=args.force, quiet=args.quiet)
     print(text, end="")
     print(f"wrote {args.out}/results.parquet, results.csv, summary.csv, steps.png, system_error.png, runs/")
     return 0
@@ -247,7 +247,9 @@ def parser() -> argparse.ArgumentParser:
     rp.add_argument("--problems", type=int, default=5000, help="problem pairs per run (default 5000, as the paper)")
     rp.add_argument("--workers", type=int, default=None, help="parallel processes (default: the number of cores)")
     rp.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    rp.add_argument("--force", action="store_true", help="replace results already in --out")
+    rp.add_argument("--force", action="store_true", help="replace results already in --out (without it, the "
+                    "same command resumes: finished runs are kept)")
+    rp.add_argument("--quiet", action="store_true", help="no progress line")
     _add_learning_options(rp)
     rp.set_defaults(func=cmd_reproduce)
 

@@ -216,7 +216,7 @@ def test_progress_line_names_done_running_left(tmp_path):
     stream = io.StringIO()
     compare(SMALL, tmp_path, workers=1, stream=stream)
     lines = stream.getvalue().splitlines()
-    assert lines[0].startswith("4 runs (2 teachers x 1 settings x 2 seeds x 30 problems), 0 already finished")
+    assert lines[0].startswith("4 runs (2 teachers x 1 setting x 2 seeds x 30 problems), 0 already finished")
     assert "runs: 1/4 done, 0 running, 3 left" in lines[1] and "to go" in lines[1]
     assert lines[-1].startswith("runs: 4/4 done, 0 running, 0 left")
 

@@ -126,7 +126,8 @@ def test_cli_run_then_refuses_to_overwrite(tmp_path):
 
 
 def test_cli_help_on_every_command():
-    for command in ([], ["run"], ["reproduce"], ["tasks"], ["teachers"], ["population"]):
+    for command in ([], ["run"], ["compare"], ["reproduce"], ["tasks"], ["teachers"], ["population"], ["evaluate"],
+                    ["agree"], ["view"]):
         proc = cli(*command, "--help")
         assert proc.returncode == 0 and "usage: ics-lab" in proc.stdout
 
@@ -141,7 +142,7 @@ def test_plugins_are_found_outside_the_repository(tmp_path):
 def test_reproduce_writes_tables_and_plots(tmp_path):
     from ics_lab.experiments.paper import reproduce
 
-    text = reproduce(tmp_path / "paper", seeds=2, problems=20, workers=1, echo=lambda *_: None)
+    text = reproduce(tmp_path / "paper", seeds=2, problems=20, workers=1, quiet=True)
     assert "k=20" in text and "oracle" in text and "none" in text
     for name in ("results.parquet", "results.csv", "summary.csv", "steps.png", "system_error.png"):
         assert (tmp_path / "paper" / name).is_file(), name

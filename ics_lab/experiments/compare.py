@@ -135,19 +135,22 @@ def plot_sweep_curves(table: pa.Table, metric: str, path: Path, title: str) -> N
         ax.grid(linestyle=":", linewidth=0.6)
         ax.set_title(setting or "all runs", fontsize=9)
         ax.legend(fontsize=8)
-    fig.suptitle(f"{title}: {metric} (moving average over {WINDOW} exploit problems; bands: 95% t-interval "
+    fig.suptitle(f"{title}: {metric}\n(moving average over {WINDOW} exploit problems; bands: 95% t-interval "
                  "over runs)", fontsize=10)
     _save(plt, fig, path)
 
 
-def plot_effort(table: pa.Table, metric: str, k: int, path: Path, title: str) -> None:
+def plot_effort(table: pa.Table, metric: str, milestones, path: Path, title: str) -> None:
+    """Per setting, a panel at the first and at the last milestone: the metric against taught steps."""
     plt = _pyplot()
     groups = run_curves(table, metric)
     settings = list(dict.fromkeys(s for s, _ in groups))
-    fig, axes = _panels(plt, len(settings))
+    ks = list(dict.fromkeys((min(milestones), max(milestones))))
+    panels = [(setting, k) for setting in settings for k in ks]
+    fig, axes = _panels(plt, len(panels), cols=len(ks))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     teachers = list(dict.fromkeys(t for _, t in groups))
-    for ax, setting in zip(axes, settings):
+    for ax, (setting, k) in zip(axes, panels):
         for (s, teacher), group in groups.items():
             if s != setting or k > group["curves"].shape[1]:
                 continue
@@ -157,13 +160,14 @@ def plot_effort(table: pa.Table, metric: str, k: int, path: Path, title: str) ->
             ax.scatter(x, y, color=colour, alpha=0.5, s=18)
             mean, low, high = bootstrap_interval(y)
             ax.errorbar([x.mean()], [mean], yerr=[[mean - low], [high - mean]] if low == low else None,
-                        color=colour, marker="D", capsize=4, label=f"{teacher} (mean, 95% bootstrap)")
+                        color=colour, marker="D", capsize=4, label=teacher)
         ax.set_xlabel("taught steps used per run")
         ax.set_ylabel(f"{metric} at exploit problem {k}")
         ax.grid(linestyle=":", linewidth=0.6)
-        ax.set_title(setting or "all runs", fontsize=9)
+        ax.set_title(f"{setting + ', ' if setting else ''}k={k}", fontsize=9)
         ax.legend(fontsize=8)
-    fig.suptitle(f"{title}: performance against teaching effort (one point per run)", fontsize=10)
+    fig.suptitle(f"{title}: performance against teaching effort\n(one point per run; diamonds: the teacher's "
+                 "mean with its 95% bootstrap interval)", fontsize=10)
     _save(plt, fig, path)
 
 
@@ -176,10 +180,10 @@ def _pyplot():
     return plt
 
 
-def _panels(plt, n: int):
-    cols = min(n, 3)
+def _panels(plt, n: int, cols: int = 3):
+    cols = min(n, cols)
     rows = (n + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.0 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(max(7.0, 5.2 * cols), 0.6 + 4.0 * rows), squeeze=False)
     for ax in axes.ravel()[n:]:
         ax.set_visible(False)
     return fig, list(axes.ravel()[:n])
@@ -208,17 +212,34 @@ def format_comparison(summary: list[dict], tests: list[dict], metric: str, lower
             text = "".join(f"{_cell(cells.get(k)):>24}" for k in milestones)
             lines.append(f"  {teacher:<22}{first['runs']:>5}{text}{first['teachings']:>11.1f}"
                          f"{first['taught_steps']:>14.1f}")
-        last = max(milestones)
-        pairs = [t for t in tests if t["setting"] == setting and t["problem"] == last]
+        pairs = [t for t in tests if t["setting"] == setting]
         if pairs:
-            lines.append(f"  Mann-Whitney U at k={last} (two-sided; p Holm-adjusted; A = P(a > b)):")
+            lines.append("  Mann-Whitney U tests (two-sided; p Holm-adjusted over the pairs; A = P(a > b); "
+                         f"* p < {ALPHA}):")
+            names = list(dict.fromkeys(f"{t['teacher_a']} vs {t['teacher_b']}" for t in pairs))
+            width = max(24, max(len(n) for n in names) + 2)
+            lines.append(f"  {'':<{width}}" + "".join(f"{'k=' + str(k):>20}" for k in milestones))
+            for name in names:
+                cells = {t["problem"]: t for t in pairs if f"{t['teacher_a']} vs {t['teacher_b']}" == name}
+                text = "".join(f"{_test_cell(cells.get(k)):>20}" for k in milestones)
+                lines.append(f"  {name:<{width}}{text}")
+            verdicts = {}
             for t in pairs:
-                verdict = f"better: {t['better']}" if t["better"] else "no significant difference"
-                lines.append(f"    {t['teacher_a']} vs {t['teacher_b']}: U={t['U']:.1f}, p={t['p']:.3g}, "
-                             f"p_holm={t['p_holm']:.3g}, A={t['prob_a_greater']:.2f}, "
-                             f"rank-biserial={t['rank_biserial']:+.2f}; {verdict}")
+                if t["better"]:
+                    other = t["teacher_b"] if t["better"] == t["teacher_a"] else t["teacher_a"]
+                    verdicts.setdefault((t["better"], other), []).append(str(t["problem"]))
+            for (better, other), ks in verdicts.items():
+                lines.append(f"  {better} is better than {other} at k={', '.join(ks)}")
+            if not verdicts:
+                lines.append("  no significant difference between teachers")
         lines.append("")
     return "\n".join(lines)
+
+
+def _test_cell(row) -> str:
+    if row is None or row["p_holm"] != row["p_holm"]:
+        return ""
+    return f"p={row['p_holm']:.2g}{'*' if row['p_holm'] < ALPHA else ' '} A={row['prob_a_greater']:.2f}"
 
 
 def _cell(row) -> str:
@@ -249,7 +270,7 @@ def compare(sweep: Sweep, out: Path, *, milestones=None, workers=None, backend: 
     write_table(_rows_table(summary), out / "summary")
     write_table(_rows_table(tests), out / "tests")
     plot_sweep_curves(table, metric, out / "curves.png", sweep.base.task)
-    plot_effort(table, metric, max(milestones), out / "effort.png", sweep.base.task)
+    plot_effort(table, metric, milestones, out / "effort.png", sweep.base.task)
     write_table(table, out / "results")  # last: the complete table of a complete sweep
     text = format_comparison(summary, tests, metric, lower)
     return text + (f"{len(result.jobs)} runs ({result.kept} kept from before, {result.computed} run now in "

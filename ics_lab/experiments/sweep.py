@@ -428,6 +428,10 @@ class Progress:
             print(file=self.stream, flush=True)
 
 
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'s' if n != 1 else ''}"
+
+
 def _clock(seconds: float) -> str:
     seconds = int(round(seconds))
     return f"{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}" if seconds >= 3600 else \
@@ -463,9 +467,10 @@ def execute_sweep(sweep: Sweep, out: Path, *, workers: int | None = None, backen
     workers = max(1, min(workers, len(todo))) if backend == "local" else workers
     progress = Progress(len(jobs), kept, workers, stream=stream, quiet=quiet)
     if not quiet:
-        print(f"{len(jobs)} runs ({len(sweep.teachers)} teachers x {len(sweep.settings())} settings x "
-              f"{sweep.seeds} seeds x {sweep.base.problems} problems), {kept} already finished; "
-              f"{len(todo)} to run on {workers} {'Ray ' if backend == 'ray' else ''}workers",
+        plan = f"{len(todo)} to run on {workers} {'Ray ' if backend == 'ray' else ''}" \
+            f"worker{'s' if workers > 1 else ''}" if todo else "nothing to run"
+        print(f"{len(jobs)} runs ({_count(len(sweep.teachers), 'teacher')} x {_count(len(sweep.settings()), 'setting')}"
+              f" x {_count(sweep.seeds, 'seed')} x {sweep.base.problems} problems), {kept} already finished; {plan}",
               file=stream or sys.stderr, flush=True)
     start = time.perf_counter()
     failures: list[tuple[Job, str]] = []

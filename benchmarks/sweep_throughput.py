@@ -1,0 +1,44 @@
+"""Sweep throughput: the same sweep on 1 worker and on 2 (target: a speed-up of at least 1.8x on 2 cores).
+
+Each sweep runs in a fresh folder (nothing to resume). One worker runs the runs in
+this process; more workers are spawned processes, whose start-up is part of the time.
+
+    python benchmarks/sweep_throughput.py [--task woods2] [--teachers none,oracle] [--seeds 4] [--problems 800]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+from ics_lab.experiments.run import RunSpec
+from ics_lab.experiments.sweep import Sweep, execute_sweep
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--task", default="woods2")
+    parser.add_argument("--teachers", default="none,oracle")
+    parser.add_argument("--seeds", type=int, default=4)
+    parser.add_argument("--problems", type=int, default=800, help="problem pairs per run (default 800)")
+    parser.add_argument("--workers", type=int, default=2, help="the parallel case (default 2)")
+    args = parser.parse_args(argv)
+    sweep = Sweep(RunSpec(args.task, problems=args.problems), tuple(args.teachers.split(",")), args.seeds)
+    runs = len(sweep.jobs())
+    times = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for workers in (1, args.workers):
+            start = time.perf_counter()
+            execute_sweep(sweep, Path(tmp) / str(workers), workers=workers, quiet=True)
+            times[workers] = time.perf_counter() - start
+    for workers, seconds in times.items():
+        print(f"{workers} worker{'s' if workers > 1 else ''}: {runs} runs of {args.task} ({args.problems} problem "
+              f"pairs) in {seconds:.1f} s, {runs / seconds:.2f} runs/s")
+    print(f"speed-up {times[1] / times[args.workers]:.2f}x with {args.workers} workers (target >= 1.8x on 2 cores)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
