@@ -139,7 +139,7 @@ def test_compare_writes_tables_and_plots(small_sweep):
     assert oracle["ci_low"] <= oracle["mean"] <= oracle["ci_high"]
     tests = pq.read_table(out / "tests.parquet").to_pylist()
     assert [(t["teacher_a"], t["teacher_b"]) for t in tests] == [("none", "oracle")]
-    assert "Mann-Whitney U at k=30" in text and "none vs oracle" in text and "oracle" in text
+    assert "Mann-Whitney U tests" in text and "none vs oracle" in text and "k=30" in text
     assert (out / "curves.png").read_bytes()[:4] == b"\x89PNG"
 
 
