@@ -202,8 +202,8 @@ def format_comparison(summary: list[dict], tests: list[dict], metric: str, lower
     milestones = sorted({r["problem"] for r in rows})
     goal = "lower is better" if lower_is_better else "higher is better"
     for setting in dict.fromkeys(r["setting"] for r in rows):
-        lines.append(f"{setting or 'all runs'}: {metric} ({goal}; mean over the {WINDOW} exploit problems up to k, "
-                     "95% bootstrap interval over runs)")
+        lines.append(f"{setting or 'all runs'}: {metric} ({goal}; at k: the mean over exploit problems "
+                     f"k-{WINDOW - 1}..k, 1..k for k < {WINDOW}; 95% bootstrap interval over runs)")
         lines.append(f"  {'teacher':<22}{'runs':>5}" + "".join(f"{'k=' + str(k):>24}" for k in milestones)
                      + f"{'teachings':>11}{'taught steps':>14}")
         for teacher in dict.fromkeys(r["teacher"] for r in rows if r["setting"] == setting):
