@@ -87,9 +87,12 @@ def cmd_run(args) -> int:
 def cmd_reproduce(args) -> int:
     from ics_lab.experiments.paper import reproduce
 
-    text = reproduce(Path(args.out), teachers=args.teachers.split(","), seeds=args.seeds,
-                     problems=args.problems, workers=args.workers, base=_spec(args, args.task),
-                     overwrite=args.force, quiet=args.quiet)
+    try:
+        text = reproduce(Path(args.out), teachers=args.teachers.split(","), seeds=args.seeds,
+                         problems=args.problems, workers=args.workers, base=_spec(args, args.task),
+                         overwrite=args.force, quiet=args.quiet)
+    except KeyboardInterrupt:
+        return _sweep_interrupted()
     print(text, end="")
     print(f"wrote {args.out}/results.parquet, results.csv, summary.csv, steps.png, system_error.png, runs/")
     return 0
@@ -108,12 +111,21 @@ def cmd_compare(args) -> int:
                               "e.g. 50,100,200") from None
     sweep = Sweep(_spec(args, args.task, problems=args.problems), tuple(args.teachers.split(",")), args.seeds,
                   grid=parse_grid(args.task, args.grid), record=args.record, image_interval=args.image_interval)
-    text = compare(sweep, Path(args.out), milestones=milestones, workers=args.workers, backend=args.backend,
-                   address=args.ray_address, force=args.force, quiet=args.quiet)
+    try:
+        text = compare(sweep, Path(args.out), milestones=milestones, workers=args.workers, backend=args.backend,
+                       address=args.ray_address, force=args.force, quiet=args.quiet)
+    except KeyboardInterrupt:
+        return _sweep_interrupted()
     print(text, end="")
     print(f"wrote {args.out}/results.parquet, results.csv, summary.csv, tests.csv, curves.png, effort.png, "
           f"runs/{' (with run.rrd: ics-lab view ' + args.out + '/runs/NAME)' if args.record != 'none' else ''}")
     return 0
+
+
+def _sweep_interrupted() -> int:
+    print("ics-lab: interrupted; the finished runs are kept (each file is written atomically): run the same "
+          "command again to go on from there", file=sys.stderr)
+    return 130
 
 
 def cmd_evaluate(args) -> int:

@@ -86,6 +86,45 @@ def test_bootstrap_interval_by_hand():
     assert bootstrap_interval(x) == (mean, low, high)  # deterministic
 
 
+def _hand_table():
+    """Teachers a and b, 5 runs each, 60 exploit problems: steps 1.0x for a and 2.0x for b
+    (x: the run), ``x`` = the problem number, and b taught once per problem."""
+    import pyarrow as pa
+
+    rows = {name: [] for name in ("setting", "teacher", "run_id", "mode", "problem", "steps", "x", "teachings",
+                                  "taught_steps")}
+    for teacher, level in (("a", 1.0), ("b", 2.0)):
+        for run in range(5):
+            for problem in range(1, 61):
+                for mode in ("explore", "exploit"):
+                    values = ("", teacher, f"{teacher}{run}", mode, problem, level + run / 100, float(problem),
+                              problem if teacher == "b" else 0, 3 * problem if teacher == "b" else 0)
+                    for name, value in zip(rows, values):
+                        rows[name].append(value)
+    return pa.table(rows)
+
+
+def test_summary_and_tests_of_a_hand_made_table():
+    from ics_lab.experiments.compare import format_comparison, pairwise_tests, summarize_sweep
+
+    table = _hand_table()
+    summary = {(r["teacher"], r["metric"], r["problem"]): r for r in summarize_sweep(table, ("steps", "x"), (10, 60))}
+    assert summary[("a", "x", 10)]["mean"] == pytest.approx(5.5)  # problems 1..10
+    assert summary[("a", "x", 60)]["mean"] == pytest.approx(35.5)  # the window: problems 11..60
+    assert summary[("a", "steps", 60)]["mean"] == pytest.approx(1.02) and summary[("a", "steps", 60)]["runs"] == 5
+    assert summary[("b", "steps", 10)]["teachings"] == 10 and summary[("b", "steps", 60)]["taught_steps"] == 180
+    assert summary[("a", "steps", 10)]["teachings"] == 0
+    lower = pairwise_tests(table, "steps", (60,), lower_is_better=True)
+    assert len(lower) == 1 and lower[0]["prob_a_greater"] == 0 and lower[0]["better"] == "a"
+    assert lower[0]["p"] == pytest.approx(2 / 252) and lower[0]["p_holm"] == pytest.approx(2 / 252)
+    assert pairwise_tests(table, "steps", (60,), lower_is_better=False)[0]["better"] == "b"
+    text = format_comparison(summarize_sweep(table, ("steps",), (10, 60)), lower, "steps", True)
+    assert "a is better than b at k=60" in text and "lower is better" in text
+    row = summary[("a", "steps", 60)]
+    assert 1.0 < row["ci_low"] < 1.02 < row["ci_high"] < 1.04  # inside the range of 1.00..1.04
+    assert f"{row['mean']:.3f} [{row['ci_low']:.3f}, {row['ci_high']:.3f}]" in text
+
+
 # -- sweeps ------------------------------------------------------------------------------
 
 
@@ -188,6 +227,23 @@ def test_resume_after_sigkill_keeps_finished_runs_and_gives_the_same_table(tmp_p
     assert whole.returncode == 0, whole.stderr
     assert _same_table(tmp_path / "killed" / "results.parquet", tmp_path / "whole" / "results.parquet")
     assert not list((tmp_path / "killed").rglob("*.tmp")), "no half-written file is left"
+    assert not (tmp_path / "killed" / ".scratch").exists()
+
+
+def test_ctrl_c_stops_the_workers_and_keeps_the_finished_runs(tmp_path):
+    args = ["compare", "woods2", "--teachers", "none,oracle", "--seeds", "4", "--problems", "300", "--workers", "2",
+            "--out", str(tmp_path)]
+    proc = subprocess.Popen([sys.executable, "-m", "ics_lab.cli", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            env={**os.environ, "PYTHONPATH": str(ROOT)})
+    deadline = time.time() + 120
+    while time.time() < deadline and not list((tmp_path / "runs").glob("*/run.json")):
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGINT)  # what Ctrl-C in a terminal sends: to the process and its workers
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "the finished runs are kept" in stderr and "Traceback" not in stderr
+    assert list((tmp_path / "runs").glob("*/run.json")) and not (tmp_path / "results.parquet").exists()
 
 
 def test_a_failed_run_is_reported_and_redone(tmp_path, monkeypatch):
@@ -230,7 +286,8 @@ def test_progress_line_names_done_running_left(tmp_path):
     (["--teachers", "noisy:0.2:base=none:x=1"], "noisy has no parameter 'x'; it takes rate, base"),
     (["--teachers", ","], "--teachers is empty"),
     (["--teachers", "none", "--seeds", "0"], "--seeds 0"),
-    (["--teachers", "none", "--grid", "xcs.N=x"], "xcs N"),
+    (["--teachers", "none", "--grid", "xcs.N=x"], "--grid xcs.N=x: "),
+    (["--teachers", "none", "--grid", "teaching.trigger=sometimes"], "--grid setting teaching.trigger=sometimes"),
     (["--teachers", "none", "--milestones", "0"], "--milestones 0"),
     (["--teachers", "none", "--milestones", "a"], "--milestones 'a'"),
     (["--teachers", "none", "--workers", "0"], "--workers 0"),

@@ -371,14 +371,19 @@ class RerunRecorder(Recorder):
                              columns=rr.Scalars.columns(scalars=np.array(values)))
 
     def fail(self, reason: str) -> None:
-        """Keep what was recorded, with the reason as the last event (a failed run is worth a look)."""
-        last = max((int(c.step[c.n - 1]) for c in self._columns.values() if c.n), default=self._last_step)
-        self.rec.set_time("step", sequence=last)
-        self.rec.log("robot0/events", self.rr.TextLog(reason, level="ERROR"))
-        self.close()
+        """Keep what was recorded, with the reason as the last event (a failed run is worth
+        a look). Best effort: a failure here must not hide the one that stopped the run."""
+        try:
+            last = max((int(c.step[c.n - 1]) for c in self._columns.values() if c.n), default=self._last_step)
+            self.rec.set_time("step", sequence=last)
+            self.rec.log("robot0/events", self.rr.TextLog(reason, level="ERROR"))
+            self.close()
+        except Exception:  # noqa: BLE001
+            self.tmp_path.unlink(missing_ok=True)
 
     def close(self) -> None:
-        """Finish the file and move it into place (a run that failed leaves no half recording)."""
+        """Send what is buffered, finish the file and move it into place (written to a
+        temporary name until then, so a killed process leaves no half recording)."""
         for robot, trail in self._trails.items():
             self._end_trail(robot, trail)
         self._trails = {}

@@ -4,12 +4,12 @@
   "" without a grid) and the option columns (``teaching.budget``, ``xcs.N``, ...).
 - ``summary``: per setting, teacher, metric and milestone k: the runs' mean of the
   metric over the 50 exploit problems up to k, with a 95% percentile-bootstrap
-  interval, and the teaching effort the runs used (teachings and taught steps, means).
+  interval, and the teaching effort the runs used up to k (teachings and taught steps, means).
 - ``tests``: per setting and milestone, every pair of teachers compared on the main
   metric by a two-sided Mann-Whitney U test, with the common-language effect size
   P(a > b), the rank-biserial correlation, and Holm-adjusted p-values.
-- ``curves.png`` (learning curves with bands) and ``effort.png`` (the main metric
-  against the teaching effort, one point per run).
+- ``curves.png`` (learning curves with 95% t-interval bands) and ``effort.png`` (the
+  main metric against the teaching effort, one point per run).
 """
 
 from __future__ import annotations
@@ -47,28 +47,25 @@ def collect(out: Path, sweep: Sweep) -> pa.Table:
 
 
 def run_curves(table: pa.Table, metric: str, window: int = WINDOW) -> dict[tuple[str, str], dict]:
-    """Per (setting, teacher): the runs' moving-average curves over exploit problems
-    (``curves``: runs x problems) and each run's final teachings and taught steps."""
+    """Per (setting, teacher), runs x exploit problems arrays: ``curves`` (the metric's
+    moving average), ``teachings`` and ``taught_steps`` (used so far in the run)."""
     columns = {name: table[name].to_pylist() for name in ("setting", "teacher", "run_id", "mode")}
     values = table[metric].to_numpy(zero_copy_only=False).astype(float)
     problems = table["problem"].to_numpy()
-    teachings = table["teachings"].to_numpy()
-    taught = table["taught_steps"].to_numpy()
+    teachings = table["teachings"].to_numpy().astype(float)
+    taught = table["taught_steps"].to_numpy().astype(float)
     rows_of: dict[tuple[str, str], dict[str, list[int]]] = {}
-    for i, (setting, teacher, run_id) in enumerate(zip(columns["setting"], columns["teacher"], columns["run_id"])):
-        rows_of.setdefault((setting, teacher), {}).setdefault(run_id, []).append(i)
+    for i, (setting, teacher, run_id, mode) in enumerate(zip(columns["setting"], columns["teacher"],
+                                                             columns["run_id"], columns["mode"])):
+        if mode == "exploit":
+            rows_of.setdefault((setting, teacher), {}).setdefault(run_id, []).append(i)
     out = {}
     for key, runs in rows_of.items():
-        series, effort = [], []
-        for rows in runs.values():
-            rows = np.array(rows)
-            exploit = rows[[columns["mode"][i] == "exploit" for i in rows]]
-            exploit = exploit[np.argsort(problems[exploit], kind="stable")]
-            series.append(moving_average(values[exploit], window))
-            effort.append((float(teachings[rows].max()), float(taught[rows].max())))  # both only grow
-        length = min(len(s) for s in series)
-        out[key] = {"curves": np.array([s[:length] for s in series]), "effort": np.array(effort),
-                    "runs": list(runs)}
+        ordered = [np.array(rows)[np.argsort(problems[rows], kind="stable")] for rows in runs.values()]
+        length = min(len(rows) for rows in ordered)
+        out[key] = {"curves": np.array([moving_average(values[rows], window)[:length] for rows in ordered]),
+                    "teachings": np.array([teachings[rows][:length] for rows in ordered]),
+                    "taught_steps": np.array([taught[rows][:length] for rows in ordered])}
     return out
 
 
@@ -76,14 +73,16 @@ def summarize_sweep(table: pa.Table, metrics, milestones) -> list[dict]:
     rows = []
     for metric in metrics:
         for (setting, teacher), group in run_curves(table, metric).items():
-            curves, effort = group["curves"], group["effort"]
+            curves = group["curves"]
             for k in milestones:
                 if k > curves.shape[1]:
                     continue
                 mean, low, high = bootstrap_interval(curves[:, k - 1])
                 rows.append({"setting": setting, "teacher": teacher, "metric": metric, "problem": k,
                              "runs": curves.shape[0], "mean": mean, "ci_low": low, "ci_high": high,
-                             "teachings": float(effort[:, 0].mean()), "taught_steps": float(effort[:, 1].mean())})
+                             # the effort spent up to problem k, mean over runs
+                             "teachings": float(group["teachings"][:, k - 1].mean()),
+                             "taught_steps": float(group["taught_steps"][:, k - 1].mean())})
     return rows
 
 
@@ -104,16 +103,28 @@ def pairwise_tests(table: pa.Table, metric: str, milestones, lower_is_better: bo
             for row, adjusted in zip(family, holm([r["p"] for r in family])):
                 row["p_holm"] = float(adjusted)
                 better = ""
-                if adjusted < ALPHA and row["median_a"] != row["median_b"]:
-                    a_better = (row["median_a"] < row["median_b"]) == lower_is_better
+                if adjusted < ALPHA and row["prob_a_greater"] != 0.5:  # the direction the test measured
+                    a_better = (row["prob_a_greater"] < 0.5) == lower_is_better
                     better = row["teacher_a"] if a_better else row["teacher_b"]
                 row["better"] = better
             rows += family
     return rows
 
 
-def _rows_table(rows: list[dict]) -> pa.Table:
-    return to_arrow({k: [r[k] for r in rows] for k in rows[0]}) if rows else to_arrow({"empty": []})
+SUMMARY_COLUMNS = ("setting", "teacher", "metric", "problem", "runs", "mean", "ci_low", "ci_high", "teachings",
+                   "taught_steps")
+TEST_COLUMNS = ("setting", "metric", "problem", "teacher_a", "teacher_b", "n_a", "n_b", "median_a", "median_b",
+                "U", "p", "prob_a_greater", "rank_biserial", "p_holm", "better")
+
+
+def _rows_table(rows: list[dict], names: tuple[str, ...]) -> pa.Table:
+    """The rows as a table with these columns (also when there is no row: one teacher, no pair)."""
+    if not rows:
+        types = {"setting": pa.string(), "teacher": pa.string(), "metric": pa.string(), "teacher_a": pa.string(),
+                 "teacher_b": pa.string(), "better": pa.string(), "problem": pa.int64(), "runs": pa.int64(),
+                 "n_a": pa.int64(), "n_b": pa.int64()}
+        return to_arrow({name: pa.array([], types.get(name, pa.float64())) for name in names})
+    return to_arrow({name: [r[name] for r in rows] for name in names})
 
 
 def plot_sweep_curves(table: pa.Table, metric: str, path: Path, title: str) -> None:
@@ -156,12 +167,12 @@ def plot_effort(table: pa.Table, metric: str, milestones, path: Path, title: str
                 continue
             colour = colours[teachers.index(teacher) % len(colours)]
             y = group["curves"][:, k - 1]
-            x = group["effort"][:, 1]
+            x = group["taught_steps"][:, k - 1]
             ax.scatter(x, y, color=colour, alpha=0.5, s=18)
             mean, low, high = bootstrap_interval(y)
             ax.errorbar([x.mean()], [mean], yerr=[[mean - low], [high - mean]] if low == low else None,
                         color=colour, marker="D", capsize=4, label=teacher)
-        ax.set_xlabel("taught steps used per run")
+        ax.set_xlabel(f"taught steps used up to problem {k}")
         ax.set_ylabel(f"{metric} at exploit problem {k}")
         ax.grid(linestyle=":", linewidth=0.6)
         ax.set_title(f"{setting + ', ' if setting else ''}k={k}", fontsize=9)
@@ -267,8 +278,8 @@ def compare(sweep: Sweep, out: Path, *, milestones=None, workers=None, backend: 
     lower = metric in task_cls.lower_is_better
     summary = summarize_sweep(table, task_cls.summary_metrics, milestones)
     tests = pairwise_tests(table, metric, milestones, lower)
-    write_table(_rows_table(summary), out / "summary")
-    write_table(_rows_table(tests), out / "tests")
+    write_table(_rows_table(summary, SUMMARY_COLUMNS), out / "summary")
+    write_table(_rows_table(tests, TEST_COLUMNS), out / "tests")
     plot_sweep_curves(table, metric, out / "curves.png", sweep.base.task)
     plot_effort(table, metric, milestones, out / "effort.png", sweep.base.task)
     write_table(table, out / "results")  # last: the complete table of a complete sweep

@@ -270,9 +270,9 @@ def run(spec: RunSpec, out: str | Path | None = None, progress=None, overwrite: 
         from ics_lab.display.rerun import RerunRecorder
 
         recorder = RerunRecorder(Path(out) / "run.rrd", image_interval=image_interval)
-        recorder.begin_run(task, spec)
     start = time.perf_counter()
     try:
+        recorder.begin_run(task, spec)
         columns = _protocol(spec, task, xcs, session, recorder, progress)
     except BaseException as exc:  # a failed or interrupted run keeps its recording, ending with the reason
         recorder.fail(f"run stopped: {type(exc).__name__}: {exc}")

@@ -35,14 +35,15 @@ from typing import Any, Callable, Iterator
 import ics_lab
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL
 from ics_lab.errors import ConfigError, IcsLabError, UnknownNameError, did_you_mean
-from ics_lab.experiments.run import COVERINGS, MARKERS, RunSpec, build, run, task_options, xcs_overrides
+from ics_lab.experiments.run import MARKERS, RunSpec, build, run, task_options, xcs_overrides
 from ics_lab.files import atomic_path, write_text_atomic
 
 SWEEP_FORMAT = 1
 BACKENDS = ("local", "ray")
 RECORD_CHOICES = ("none", "first", "all")
 OUTPUTS = ("results.parquet", "results.csv", "summary.parquet", "summary.csv", "tests.parquet", "tests.csv",
-           "curves.png", "effort.png")
+           "curves.png", "effort.png", "steps.png", "system_error.png")  # the last two: ics-lab reproduce's
+SCRATCH = ".scratch"  # local workers compute their runs here; cleared when a sweep starts
 
 # Grid dimensions and option columns: name -> (RunSpec field, type, help).
 SPEC_OPTIONS: dict[str, tuple[str, type, str]] = {
@@ -70,12 +71,15 @@ def _convert(task: str, name: str, text: str) -> tuple[str, Any]:
         if name == "teaching.budget" and value < 0:
             value = None
         return name, value
-    if name.startswith("xcs."):
-        key = name[4:]
-        return name, xcs_overrides([f"{key}={text}"])[key]
-    if name.startswith("task."):
-        key = name[5:]
-        return name, task_options(task, [f"{key}={text}"])[key]
+    try:
+        if name.startswith("xcs."):
+            key = name[4:]
+            return name, xcs_overrides([f"{key}={text}"])[key]
+        if name.startswith("task."):
+            key = name[5:]
+            return name, task_options(task, [f"{key}={text}"])[key]
+    except IcsLabError as exc:
+        raise type(exc)(f"--grid {name}={text}: {exc}") from None
     raise UnknownNameError(f"--grid {name}=...: unknown option {name!r}; "
                            f"{did_you_mean(name, list(SPEC_OPTIONS) + ['xcs.', 'task.'])}; grid options are "
                            f"{GRID_HELP}")
@@ -189,7 +193,9 @@ class Sweep:
         return jobs
 
     def identity(self) -> dict[str, Any]:
-        """What sweep.json holds: everything that decides the runs' files."""
+        """What sweep.json holds: everything that decides the runs' files (a RunSpec field
+        added by a later ics-lab makes an older folder another sweep's: --force, or a new
+        folder)."""
         base = asdict(self.base)
         for key in ("teacher", "seed", "label"):
             base.pop(key)
@@ -204,7 +210,12 @@ class Sweep:
             key = (job.spec.teacher, job.setting)
             if key not in seen:
                 seen.add(key)
-                build(job.spec)
+                try:
+                    build(job.spec)
+                except IcsLabError as exc:
+                    if not job.setting:
+                        raise
+                    raise type(exc)(f"--grid setting {job.setting}: {exc}") from None
 
 
 # -- the output folder ----------------------------------------------------------------
@@ -241,6 +252,9 @@ def claim_sweep_folder(out: Path, sweep: Sweep, force: bool) -> None:
             for name in (*OUTPUTS, "sweep.json", *MARKERS):
                 (out / name).unlink(missing_ok=True)
             shutil.rmtree(out / "runs", ignore_errors=True)
+        shutil.rmtree(out / SCRATCH, ignore_errors=True)  # what a killed sweep was computing
+        for leftover in out.glob("runs/*/.*.tmp"):  # a write cut short by a kill
+            leftover.unlink(missing_ok=True)
         if not marker.is_file():
             write_text_atomic(marker, json.dumps({"ics_lab_version": ics_lab.__version__, **identity}, indent=2)
                               + "\n")
@@ -269,6 +283,8 @@ def finished(folder: Path, job: Job) -> bool:
         return False
     if meta.get("spec") != json.loads(json.dumps(asdict(job.spec))):
         return False
+    if meta.get("ics_lab_version") != ics_lab.__version__:  # another version's numbers: redo, do not mix
+        return False
     needed = ["results.parquet", "population.npz"] + (["run.rrd"] if job.record else [])
     return all((folder / name).is_file() for name in needed)
 
@@ -277,7 +293,9 @@ def store(folder: Path, files: dict[str, bytes]) -> None:
     """Write a run's files, each atomically; run.json last, so that it marks a complete run."""
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "run.json").unlink(missing_ok=True)
-    (folder / "error.txt").unlink(missing_ok=True)
+    for stale in folder.iterdir():  # files of an earlier attempt that this one does not have
+        if stale.is_file() and stale.name not in files:
+            stale.unlink()
     for name in sorted(files, key=lambda n: n == "run.json"):
         with atomic_path(folder / name) as tmp:
             Path(tmp).write_bytes(files[name])
@@ -286,66 +304,84 @@ def store(folder: Path, files: dict[str, bytes]) -> None:
 # -- running ----------------------------------------------------------------------------
 
 
-def execute(job: Job) -> dict[str, bytes]:
-    """Compute one run in a temporary folder and hand back its files (runs in a worker)."""
-    with tempfile.TemporaryDirectory(prefix="ics-lab-run-") as tmp:
+def execute(job: Job, scratch: str | None = None) -> dict[str, bytes]:
+    """Compute one run in a temporary folder (under ``scratch``, or the system's) and hand
+    back its files (runs in a worker)."""
+    if scratch is not None:
+        Path(scratch).mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f"{job.name}.", dir=scratch) as tmp:
         run(job.spec, tmp, record=job.record, image_interval=job.image_interval)
         return {p.name: p.read_bytes() for p in sorted(Path(tmp).iterdir()) if p.is_file()}
-
-
-def _import_worker() -> None:
-    """Worker start-up: import what every run needs once, before the first job."""
-    import ics_lab.experiments.run  # noqa: F401
 
 
 Outcome = tuple[Job, "dict[str, bytes] | None", "str | None"]  # files, or the error text
 
 
-def _local(jobs: list[Job], workers: int, started: Callable[[Job], None]) -> Iterator[Outcome]:
+def _local(jobs: list[Job], workers: int, scratch: str, started: Callable[[Job], None]) -> Iterator[Outcome]:
     if workers == 1:  # in this process: no start-up cost
         for job in jobs:
             started(job)
             try:
-                yield job, execute(job), None
+                yield job, execute(job, scratch), None
             except Exception as exc:  # noqa: BLE001 - a failed run is reported, the others go on
                 yield job, None, _error_text(exc)
         return
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
 
     context = multiprocessing.get_context("spawn")  # no state of this process leaks into the runs
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_import_worker)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    queue = list(jobs)
+    pending: dict = {}
+
+    def fill() -> None:  # a job is submitted when a worker is free: "running" is exact
+        while queue and len(pending) < workers:
+            job = queue.pop(0)
+            pending[pool.submit(execute, job, scratch)] = job
+            started(job)
+
     try:
-        queue = list(jobs)
-        pending: dict = {}
-
-        def fill() -> None:  # a job is submitted when a worker is free: "running" is exact
-            while queue and len(pending) < workers:
-                job = queue.pop(0)
-                pending[pool.submit(execute, job)] = job
-                started(job)
-
         fill()
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             finished_jobs = [(pending.pop(f), f) for f in sorted(done, key=lambda f: jobs.index(pending[f]))]
-            fill()  # before the results are written: the workers do not wait for this process
+            try:
+                fill()  # before the results are written: the workers do not wait for this process
+            except BrokenProcessPool:
+                pass  # reported below, with the jobs that did not run
             for job, future in finished_jobs:
                 try:
                     yield job, future.result(), None
+                except BrokenProcessPool:
+                    yield job, None, "a worker process died while running this run (out of memory?)\n"
                 except Exception as exc:  # noqa: BLE001
                     yield job, None, _error_text(exc)
+            if getattr(pool, "_broken", False):
+                for job in list(pending.values()) + queue:
+                    yield job, None, "not run: a worker process died (out of memory?); run the sweep again\n"
+                return
+    except BaseException:  # an interrupt: stop the workers now, the finished runs are already written
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def _ray(jobs: list[Job], workers: int, address: str | None, started: Callable[[Job], None]) -> Iterator[Outcome]:
+def _import_ray():
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # nothing is sent anywhere
     try:
         import ray
     except ImportError:
         raise IcsLabError("--backend ray needs Ray: pip install 'ics-lab[ray]' (or pip install ray); "
                           "the local backend needs nothing more") from None
+    return ray
+
+
+def _ray(jobs: list[Job], workers: int, address: str | None, started: Callable[[Job], None]) -> Iterator[Outcome]:
+    ray = _import_ray()
     if not ray.is_initialized():
         options = {"address": address} if address else {"num_cpus": workers}
         try:
@@ -354,21 +390,29 @@ def _ray(jobs: list[Job], workers: int, address: str | None, started: Callable[[
         except Exception as exc:  # noqa: BLE001 - Ray's own errors, named for the user
             raise IcsLabError(f"--backend ray: cannot start or reach Ray"
                               f"{' at ' + address if address else ''} ({exc})") from None
+    if address:  # as many runs at once as the cluster has cores
+        workers = max(1, int(ray.cluster_resources().get("CPU", workers)))
     remote = ray.remote(num_cpus=1, max_retries=0)(execute)
-    refs = {}
-    for job in jobs:
-        refs[remote.remote(job)] = job
-        started(job)
-    remaining = list(refs)
-    while remaining:
-        done, remaining = ray.wait(remaining, num_returns=1)
-        for ref in done:
-            job = refs[ref]
-            try:
-                yield job, ray.get(ref), None
-            except Exception as exc:  # noqa: BLE001 - a RayTaskError wraps the run's own error
-                cause = getattr(exc, "cause", None)
-                yield job, None, _error_text(cause if isinstance(cause, BaseException) else exc)
+    queue = list(jobs)
+    refs: dict = {}
+    try:
+        while queue or refs:
+            while queue and len(refs) < workers:  # a window of running tasks: "running" is exact
+                job = queue.pop(0)
+                refs[remote.remote(job)] = job
+                started(job)
+            done, _ = ray.wait(list(refs), num_returns=1)
+            for ref in done:
+                job = refs.pop(ref)  # and the object store may let the files go
+                try:
+                    yield job, ray.get(ref), None
+                except Exception as exc:  # noqa: BLE001 - a RayTaskError wraps the run's own error
+                    cause = getattr(exc, "cause", None)
+                    yield job, None, _error_text(cause if isinstance(cause, BaseException) else exc)
+    except BaseException:
+        for ref in refs:
+            ray.cancel(ref, force=True)
+        raise
 
 
 def _error_text(exc: BaseException) -> str:
@@ -456,6 +500,8 @@ def execute_sweep(sweep: Sweep, out: Path, *, workers: int | None = None, backen
         raise ConfigError(f"--workers {workers}: use an integer >= 1, or leave it out for one per core")
     if address and backend != "ray":
         raise ConfigError("--ray-address needs --backend ray")
+    if backend == "ray":
+        _import_ray()  # a missing Ray shows before anything is written
     jobs = sweep.jobs()
     sweep.check()
     out = Path(out)
@@ -475,7 +521,7 @@ def execute_sweep(sweep: Sweep, out: Path, *, workers: int | None = None, backen
     start = time.perf_counter()
     failures: list[tuple[Job, str]] = []
     outcomes = _ray(todo, workers, address, lambda job: progress.started()) if backend == "ray" else \
-        _local(todo, workers, lambda job: progress.started())
+        _local(todo, workers, str(out / SCRATCH), lambda job: progress.started())
     try:
         for job, files, error in outcomes:
             folder = runs / job.name
@@ -489,6 +535,7 @@ def execute_sweep(sweep: Sweep, out: Path, *, workers: int | None = None, backen
             progress.finished(files is not None)
     finally:
         progress.close()
+        shutil.rmtree(out / SCRATCH, ignore_errors=True)
     seconds = time.perf_counter() - start
     if failures:
         first_job, first_error = failures[0]
