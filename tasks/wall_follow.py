@@ -25,7 +25,7 @@ import numpy as np
 
 from ics_lab.errors import ConfigError
 from ics_lab.options import OptionSpec
-from ics_lab.sim.world import IR_NAMES, IR_RANGE, World
+from ics_lab.sim.world import BODY_RADIUS, IR_NAMES, IR_RANGE, World
 from ics_lab.sensing import make_encoder
 from ics_lab.task import Observation, Task
 
@@ -186,7 +186,7 @@ class WallFollow(Task):
     def layout(self) -> dict[str, list]:
         walls = [w for w in self.sim.walls]
         return {"segments": [(w.x0, w.y0, w.x1, w.y1) for w in walls if not w.radius],
-                "circles": [(w.x0, w.y0, w.radius) for w in walls if w.radius]}
+                "circles": [(w.x0, w.y0, w.radius) for w in walls if w.radius], "robot_radius": BODY_RADIUS}
 
     def pose(self, robot: int = 0) -> tuple[float, float, float]:
         return self.sim.pose(robot)

@@ -159,7 +159,7 @@ class Woods2(Task):
     def layout(self) -> dict[str, list]:
         kinds = {"O": "rock", "Q": "rock", "F": "food", "G": "food"}
         return {"cells": [(float(c), float(-r), kinds[ch]) for r, row in enumerate(self.grid)
-                          for c, ch in enumerate(row) if ch in kinds]}
+                          for c, ch in enumerate(row) if ch in kinds], "robot_radius": 0.3}
 
     def pose(self, robot: int = 0) -> tuple[float, float, float]:
         r, c = self.position

@@ -48,7 +48,8 @@ def test_woods2_recording_has_every_entity_per_step(woods2_recording):
                    "/plots/robot0/reward", "/robot0/rules/prediction_array"):
         assert rec.rows[entity] == steps, entity
     assert rec.rows["/world/grid"] == 1 and rec.rows["/robot0/bit_names"] == 1  # static
-    assert rec.rows["/world/robot0/trail"] > 0
+    assert rec.rows["/world/path/robot0"] == steps  # the trail: a position per step
+    assert rec.rows["/world/robot0/body"] == 1 and rec.rows["/world/robot0/body/heading"] == 1  # static
     for mode in ("explore", "exploit"):
         for name in PER_PROBLEM:  # one point per problem where the figure is defined (not NaN)
             defined = [v for v, m in zip(result.columns[name], result.columns["mode"]) if m == mode and v == v]
@@ -89,17 +90,21 @@ def test_woods2_match_sets_and_decisions_are_plausible(woods2_recording):
 def test_robot_recording_has_rays_camera_and_blueprint(robot_recording):
     rec, result = robot_recording
     steps = 80  # one explore and one exploit episode of 40 steps
-    for entity in ("/world/robot0/ir", "/world/robot0/ir_hits", "/robot0/rules/match_set", "/world/robot0",
-                   "/robot0/bits"):
+    for entity in ("/world/ir/robot0", "/world/ir_hits/robot0", "/robot0/rules/match_set", "/world/robot0",
+                   "/world/path/robot0", "/robot0/bits"):
         assert rec.rows[entity] == steps, entity
     assert rec.rows["/robot0/camera"] == steps // 10  # a frame every 10 steps
     assert rec.values("/robot0/camera", "Image:format")[0][0]["width"] == 64
     assert len(rec.values("/robot0/camera", "Image:buffer")[0][0]) == 64 * 48 * 3
-    assert rec.rows["/world/walls"] == 1 and rec.rows["/world/robot0/trail"] > 0
-    rays = rec.values("/world/robot0/ir", "Arrows3D:vectors")
+    assert rec.rows["/world/walls"] == 1
+    rays = rec.values("/world/ir/robot0", "Arrows3D:vectors")
     assert all(len(r) == 8 for r in rays)  # one ray per IR sensor
     assert all(0.0 <= (x * x + y * y + z * z) ** 0.5 <= 0.1 + 1e-6 for r in rays for x, y, z in r)  # IR range
-    assert all(len(h) <= 8 for h in rec.values("/world/robot0/ir_hits", "Points3D:positions"))
+    assert all(len(h) <= 8 for h in rec.values("/world/ir_hits/robot0", "Points3D:positions"))
+    origins = rec.values("/world/ir/robot0", "Arrows3D:origins")
+    positions = rec.values("/world/path/robot0", "Points3D:positions")
+    for origin, position in zip(origins, positions):  # rays start on the robot, in world coordinates
+        assert all(abs(o[0] - position[0][0]) < 0.06 and abs(o[1] - position[0][1]) < 0.06 for o in origin)
     for name in ("in_band", "along_wall", "collisions", "perimeter"):  # the task's metrics, per problem
         assert rec.rows[f"/plots/exploit/{name}"] == 1
     assert rec.values("/plots/exploit/in_band", "Scalars:scalars", order_by="problem")[0][0] == \

@@ -4,8 +4,11 @@ rerun is imported here only, lazily. Entity paths (fixed, so that blueprints and
 scripts can rely on them):
 
 - ``world/walls`` (static line strips) or ``world/grid`` (static boxes: Woods2)
-- ``world/robot{i}`` (pose), ``world/robot{i}/trail``, ``world/robot{i}/ir`` (rays as
-  arrows, coloured by distance) and ``world/robot{i}/ir_hits``
+- ``world/robot{i}`` (the pose, as a transform) with ``world/robot{i}/body`` (static, in
+  the robot's frame: a box and an arrow along its heading)
+- ``world/path/robot{i}`` (the position at every step; the "path" view shows the last
+  PATH_STEPS of them: the trail), ``world/ir/robot{i}`` (IR rays as arrows in world
+  coordinates, coloured by distance) and ``world/ir_hits/robot{i}``
 - ``robot{i}/camera`` (image, every ``image_interval`` steps), ``robot{i}/bits``
   (the condition bits; their names once, static, at ``robot0/bit_names``)
 - ``robot{i}/rules/match_set`` (one row per step, columns id, condition, action,
@@ -31,8 +34,7 @@ from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL, RULE_COLUMNS, Record
 from ics_lab.errors import IcsLabError
 from ics_lab.xcs.population import conditions_to_chars
 
-TRAIL_EVERY = 20  # steps between logged trails (and at the end of every problem)
-TRAIL_LENGTH = 400  # the last poses shown in a trail
+PATH_STEPS = 400  # the trail: the positions of the last steps, shown by the "path" view
 FLUSH_STEPS = 2000  # steps buffered before they are sent
 FLUSH_IMAGE_BYTES = 32 << 20  # or camera frames buffered
 
@@ -156,8 +158,6 @@ class RerunRecorder(Recorder):
         self.rec = self.rr.RecordingStream(application)
         self.rec.save(str(self.tmp_path))
         self._columns: dict[int, StepColumns] = {}  # per robot
-        self._trails: dict[int, list] = {}  # per robot: (problem, mode), points, last step
-        self._trail_rows: list[tuple] = []
         self._figures: list[tuple] = []
         self._images: list[tuple] = []
         self._image_bytes = 0
@@ -190,10 +190,22 @@ class RerunRecorder(Recorder):
         rec.log("run", rr.TextDocument(f"task {spec.task}, teacher {spec.teacher}, seed {spec.seed}, "
                                        f"{spec.problems} problems"), static=True)
         rec.log("robot0/bit_names", rr.TextDocument("\n".join(task.bit_names)), static=True)
+        radius = layout.get("robot_radius", 0.05)
+        rec.log("world/robot0/body", rr.Boxes3D(half_sizes=[(radius, radius, radius / 2)], colors=(70, 130, 200)),
+                static=True)
+        rec.log("world/robot0/body/heading", rr.Arrows3D(origins=[(0.0, 0.0, radius / 2)],
+                                                         vectors=[(2 * radius, 0.0, 0.0)], colors=(70, 130, 200)),
+                static=True)
 
     def _blueprint(self, task):
         rrb = self.rr.blueprint
-        left = [rrb.Spatial3DView(origin="world", name="world")]
+        steps_back = rrb.TimeRangeBoundary.cursor_relative(seq=-PATH_STEPS)
+        left = [rrb.Spatial3DView(origin="world", name="world", contents=["$origin/**", "- $origin/path/**"]),
+                rrb.Spatial3DView(origin="world", name=f"path (last {PATH_STEPS} steps)",
+                                  contents=["$origin/walls", "$origin/pillars", "$origin/grid", "$origin/path/**",
+                                            "$origin/robot0/**"],
+                                  time_ranges=rrb.VisibleTimeRange("step", start=steps_back,
+                                                                   end=rrb.TimeRangeBoundary.cursor_relative()))]
         if getattr(task, "has_camera", False):
             left.append(rrb.Spatial2DView(origin="robot0/camera", name="robot view"))
         rules = rrb.Vertical(
@@ -217,32 +229,11 @@ class RerunRecorder(Recorder):
         if columns is None:
             columns = self._columns[record.robot] = StepColumns(record, FLUSH_STEPS)
         columns.add(record)
-        if record.pose is not None:
-            self._trail(record)
         if record.image is not None:
             self._images.append((record.robot, record.step, record.sim_time, record.problem, record.image))
             self._image_bytes += record.image.nbytes
         if columns.full or self._image_bytes >= FLUSH_IMAGE_BYTES:
             self._flush()
-
-    def _trail(self, record: StepRecord) -> None:
-        key = (record.problem, record.mode)
-        trail = self._trails.get(record.robot)
-        if trail is None or trail[0] != key:  # a new problem starts a new trail
-            if trail is not None:
-                self._end_trail(record.robot, trail)
-            trail = self._trails[record.robot] = [key, [], 0]
-        points = trail[1]
-        points.append((record.pose[0], record.pose[1], 0.002))
-        if len(points) > TRAIL_LENGTH:
-            del points[0]
-        trail[2] = record.step
-        if record.step % TRAIL_EVERY == 0 and len(points) > 1:
-            self._trail_rows.append((record.robot, record.step, np.array(points)))
-
-    def _end_trail(self, robot: int, trail: list) -> None:
-        if len(trail[1]) > 1:
-            self._trail_rows.append((robot, trail[2], np.array(trail[1])))
 
     def _flush(self) -> None:
         for robot, columns in self._columns.items():
@@ -252,9 +243,6 @@ class RerunRecorder(Recorder):
         # rerun keeps (without copying) the arrays it was given until it has written them:
         # the next steps go into new columns.
         self._columns = {}
-        if self._trail_rows:
-            self._send_trails(self._trail_rows)
-            self._trail_rows = []
         if self._figures:
             self._send_figures(self._figures)
             self._figures = []
@@ -308,9 +296,10 @@ class RerunRecorder(Recorder):
             poses = c.pose[:n]
             half = poses[:, 2] / 2.0  # yaw about z as quaternions (x, y, z, w)
             zeros = np.zeros(n)
+            translation = np.column_stack([poses[:, 0], poses[:, 1], zeros])
             rec.send_columns(f"world/{p}", indexes=index, columns=rr.Transform3D.columns(
-                translation=np.column_stack([poses[:, 0], poses[:, 1], zeros]),
-                quaternion=np.column_stack([zeros, zeros, np.sin(half), np.cos(half)])))
+                translation=translation, quaternion=np.column_stack([zeros, zeros, np.sin(half), np.cos(half)])))
+            rec.send_columns(f"world/path/{p}", indexes=index, columns=rr.Points3D.columns(positions=translation))
         if c.ray_start is not None:
             per_step = c.ray_start.shape[1]
             starts = c.ray_start[:n].reshape(-1, 3)
@@ -318,10 +307,10 @@ class RerunRecorder(Recorder):
             fraction = c.ray_fraction[:n].ravel()
             colours = np.column_stack([255 * (1 - fraction), 200 * fraction,
                                        np.full(len(fraction), 60)]).astype(np.uint8)
-            rec.send_columns(f"world/{p}/ir", indexes=index, columns=rr.Arrows3D.columns(
+            rec.send_columns(f"world/ir/{p}", indexes=index, columns=rr.Arrows3D.columns(
                 origins=starts, vectors=ends - starts, colors=colours).partition([per_step] * n))
             hit = fraction < 1.0
-            rec.send_columns(f"world/{p}/ir_hits", indexes=index, columns=rr.Points3D.columns(
+            rec.send_columns(f"world/ir_hits/{p}", indexes=index, columns=rr.Points3D.columns(
                 positions=ends[hit]).partition(hit.reshape(n, per_step).sum(axis=1).tolist()))
         if c.events:
             steps = np.array([step for step, _ in c.events])
@@ -329,14 +318,6 @@ class RerunRecorder(Recorder):
             rec.send_columns(f"{p}/events", indexes=[rr.TimeColumn("step", sequence=steps)],
                              columns=rr.TextLog.columns(text=texts, level=["WARN" if "alarm" in t else "INFO"
                                                                            for t in texts]))
-
-    def _send_trails(self, rows: list) -> None:
-        rr = self.rr
-        for robot in sorted({row[0] for row in rows}):
-            mine = [row for row in rows if row[0] == robot]
-            self.rec.send_columns(
-                f"world/robot{robot}/trail", indexes=[rr.TimeColumn("step", sequence=np.array([r[1] for r in mine]))],
-                columns=rr.LineStrips3D.columns(strips=[r[2] for r in mine], colors=[(70, 130, 200)] * len(mine)))
 
     def _send_images(self, images: list) -> None:
         rr = self.rr
@@ -384,9 +365,6 @@ class RerunRecorder(Recorder):
     def close(self) -> None:
         """Send what is buffered, finish the file and move it into place (written to a
         temporary name until then, so a killed process leaves no half recording)."""
-        for robot, trail in self._trails.items():
-            self._end_trail(robot, trail)
-        self._trails = {}
         self._flush()
         self.rec.flush()
         self.rec.disconnect()
