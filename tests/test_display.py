@@ -178,3 +178,17 @@ def test_first_and_inverse_matches_numpy_unique():
     first, inverse = rerun_recorder._first_and_inverse(ids)
     _, first_np, inverse_np = np.unique(ids, return_index=True, return_inverse=True)
     assert (first == first_np).all() and (inverse == inverse_np).all()
+
+
+def test_rerun_verifies_the_recordings(tmp_path):
+    """rerun's own checker reads every chunk of both recordings against rerun's schemas."""
+    from ics_lab.display.viewer import rerun_binary
+
+    env = {**os.environ, "RERUN_ANALYTICS": "0"}
+    subprocess.run([rerun_binary(), "analytics", "disable"], env=env, capture_output=True, check=False)
+    out = tmp_path / "w"
+    run(WOODS2, out, record=True)
+    run(ROBOT, tmp_path / "r", record=True)
+    proc = subprocess.run([rerun_binary(), "rrd", "verify", str(out / "run.rrd"), str(tmp_path / "r" / "run.rrd")],
+                          env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "2 files verified without error" in proc.stdout + proc.stderr, proc.stderr
