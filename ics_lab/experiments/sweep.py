@@ -382,7 +382,8 @@ def _import_ray():
 
 def _ray(jobs: list[Job], workers: int, address: str | None, started: Callable[[Job], None]) -> Iterator[Outcome]:
     ray = _import_ray()
-    if not ray.is_initialized():
+    started_here = not ray.is_initialized()
+    if started_here:
         options = {"address": address} if address else {"num_cpus": workers}
         try:
             ray.init(include_dashboard=False, log_to_driver=False, logging_level="ERROR",
@@ -413,6 +414,9 @@ def _ray(jobs: list[Job], workers: int, address: str | None, started: Callable[[
         for ref in refs:
             ray.cancel(ref, force=True)
         raise
+    finally:
+        if started_here:  # a Ray this sweep started ends with it; a cluster or a caller's Ray stays
+            ray.shutdown()
 
 
 def _error_text(exc: BaseException) -> str:
@@ -513,8 +517,9 @@ def execute_sweep(sweep: Sweep, out: Path, *, workers: int | None = None, backen
     workers = max(1, min(workers, len(todo))) if backend == "local" else workers
     progress = Progress(len(jobs), kept, workers, stream=stream, quiet=quiet)
     if not quiet:
-        plan = f"{len(todo)} to run on {workers} {'Ray ' if backend == 'ray' else ''}" \
-            f"worker{'s' if workers > 1 else ''}" if todo else "nothing to run"
+        where = f"the Ray cluster at {address}" if address else \
+            f"{workers} {'Ray ' if backend == 'ray' else ''}worker{'s' if workers > 1 else ''}"
+        plan = f"{len(todo)} to run on {where}" if todo else "nothing to run"
         print(f"{len(jobs)} runs ({_count(len(sweep.teachers), 'teacher')} x {_count(len(sweep.settings()), 'setting')}"
               f" x {_count(sweep.seeds, 'seed')} x {sweep.base.problems} problems), {kept} already finished; {plan}",
               file=stream or sys.stderr, flush=True)
