@@ -220,7 +220,7 @@ def parser() -> argparse.ArgumentParser:
     c = sub.add_parser("compare", help="compare teachers: a parallel, resumable sweep with statistics and plots",
                        description="Runs every (teacher, grid setting, seed) combination as an independent run, "
                        "in parallel, and compares the teachers: a tidy table of all runs, a summary (mean and "
-                       "95%% bootstrap interval of the task's main metric at milestones, teaching effort), "
+                       "95% bootstrap interval of the task's main metric at milestones, teaching effort), "
                        "pairwise Mann-Whitney U tests with effect sizes, and PNG plots. Run the same command "
                        "again with the same --out to resume: finished runs are kept.")
     c.add_argument("task", metavar="TASK", help="a task name (ics-lab tasks lists them)")
