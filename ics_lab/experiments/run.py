@@ -198,11 +198,12 @@ def _record(recorder: Recorder, task, session: Session, obs, action: int, reward
     xcs = session.xcs
     step = xcs.last
     pop = xcs.pop
-    match = step.match_set
+    match, ids = step.match_set, step.match_ids
     if pop.version != step.version:  # classifiers deleted since the match set was formed
-        match = match[pop.id[match] == step.match_ids]
+        alive = pop.id[match] == ids
+        match, ids = match[alive], ids[alive]
     # ndarray.take: a third of the time of fancy indexing on 2-D columns
-    rules = MatchSet(pop.id.take(match), pop.care.take(match, axis=0), pop.value.take(match, axis=0),
+    rules = MatchSet(ids, pop.care.take(match, axis=0), pop.value.take(match, axis=0),
                      pop.action.take(match), pop.params.take(match, axis=1)[:3], pop.numerosity.take(match))
     clock["step"] += 1
     interval = recorder.image_interval
