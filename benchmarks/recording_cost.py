@@ -1,16 +1,20 @@
 """Cost of recording a run for the rerun viewer, at the default camera interval.
 
 Runs the same run without and with ``record=True`` (run.rrd written beside the
-results), alternately, ``--repeats`` times each, and prints the fastest wall time of
-each and the slowdown (target: at most 25%). rerun is imported before the timings;
-the import, paid once by a process that records, is printed on its own.
+results), as ``--repeats`` pairs one after the other, and prints the median of the
+pairs' slowdowns with their range (target: at most 25%), and the median wall times.
+Timings on a shared machine drift by 10% and more between runs; a pair's two runs are
+close in time, so their ratio is steadier than the ratio of separate bests. rerun is
+imported before the timings; the import, paid once by a process that records, is
+printed on its own.
 
-    python benchmarks/recording_cost.py [--task wall_follow] [--problems 12] [--repeats 3]
+    python benchmarks/recording_cost.py [--task wall_follow] [--problems 12] [--repeats 7]
 """
 
 from __future__ import annotations
 
 import argparse
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -23,7 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--task", default="wall_follow")
     parser.add_argument("--teacher", default=None, help="default: the task's scripted teacher")
     parser.add_argument("--problems", type=int, default=12, help="problem pairs (default 12)")
-    parser.add_argument("--repeats", type=int, default=3, help="runs of each kind (default 3)")
+    parser.add_argument("--repeats", type=int, default=7, help="pairs of runs (default 7)")
     parser.add_argument("--image-interval", type=int, default=None, help="steps between camera frames "
                         "(default: the run's default)")
     args = parser.parse_args(argv)
@@ -39,15 +43,18 @@ def main(argv: list[str] | None = None) -> int:
     times: dict[bool, list[float]] = {False: [], True: []}
     interval = {} if args.image_interval is None else {"image_interval": args.image_interval}
     with tempfile.TemporaryDirectory() as tmp:
+        run(spec, Path(tmp) / "warm-up", record=True, **interval)  # first-time costs, not timed
         for repeat in range(args.repeats):
             for record in (False, True):
                 start = time.perf_counter()
                 run(spec, Path(tmp) / f"{repeat}-{record}", record=record, **interval)
                 times[record].append(time.perf_counter() - start)
         size = (Path(tmp) / "0-True" / "run.rrd").stat().st_size
-    off, on = min(times[False]), min(times[True])
-    print(f"{args.task} ({teacher}, {args.problems} problem pairs, best of {args.repeats}): {off:.2f} s without "
-          f"recording, {on:.2f} s with ({100 * (on / off - 1):+.0f}%, target <= +25%); run.rrd {size / 1e6:.1f} MB; "
+    slowdowns = [100 * (on / off - 1) for off, on in zip(times[False], times[True])]
+    off, on = statistics.median(times[False]), statistics.median(times[True])
+    print(f"{args.task} ({teacher}, {args.problems} problem pairs, {args.repeats} pairs of runs): median "
+          f"{off:.2f} s without recording, {on:.2f} s with; slowdown median {statistics.median(slowdowns):+.0f}% "
+          f"(range {min(slowdowns):+.0f}% to {max(slowdowns):+.0f}%; target <= +25%); run.rrd {size / 1e6:.1f} MB; "
           f"importing rerun once: {import_seconds:.2f} s")
     return 0
 

@@ -17,17 +17,19 @@ RULE_COLUMNS = ("id", "condition", "action", "prediction", "error", "fitness", "
 class MatchSet:
     """The match set at one step as columns, one entry per macroclassifier.
 
-    Conditions stay as the learner's words (texts are made for many steps at once with
-    ``ics_lab.xcs.population.conditions_to_chars``); ``params`` rows are prediction,
-    error and fitness.
+    ``ints`` rows are id, action and numerosity; ``params`` rows prediction, error and
+    fitness. Conditions stay as the learner's words (texts are made for many steps at
+    once with ``ics_lab.xcs.population.conditions_to_chars``).
     """
 
-    id: np.ndarray
+    ints: np.ndarray  # (3, k)
     care: np.ndarray  # (k, n_words)
     value: np.ndarray  # (k, n_words)
-    action: np.ndarray
     params: np.ndarray  # (3, k)
-    numerosity: np.ndarray
+
+    @property
+    def id(self) -> np.ndarray:
+        return self.ints[0]
 
 
 @dataclass(slots=True)

@@ -77,21 +77,17 @@ class StepColumns:
         self.events: list[tuple[int, str]] = []
 
     def _allocate_rules(self, rows: int, n_words: int) -> None:
-        self.id = np.empty(rows, dtype=np.int64)
+        self.ints = np.empty((3, rows), dtype=np.int64)  # id, action, numerosity
         self.care = np.empty((rows, n_words), dtype=np.uint64)
         self.value = np.empty((rows, n_words), dtype=np.uint64)
-        self.rule_action = np.empty(rows, dtype=np.int64)
-        self.params = np.empty((3, rows))
-        self.numerosity = np.empty(rows, dtype=np.int64)
+        self.params = np.empty((3, rows))  # prediction, error, fitness
 
     def _grow_rules(self, needed: int) -> None:
         rows = self.rows
-        old_id, old_care, old_value = self.id, self.care, self.value
-        old_action, old_params, old_numerosity = self.rule_action, self.params, self.numerosity
-        self._allocate_rules(max(needed, 2 * len(old_id)), old_care.shape[1])
-        self.id[:rows], self.care[:rows], self.value[:rows] = old_id[:rows], old_care[:rows], old_value[:rows]
-        self.rule_action[:rows], self.numerosity[:rows] = old_action[:rows], old_numerosity[:rows]
-        self.params[:, :rows] = old_params[:, :rows]
+        ints, care, value, params = self.ints, self.care, self.value, self.params
+        self._allocate_rules(max(needed, 2 * ints.shape[1]), care.shape[1])
+        self.ints[:, :rows], self.params[:, :rows] = ints[:, :rows], params[:, :rows]
+        self.care[:rows], self.value[:rows] = care[:rows], value[:rows]
 
     @property
     def full(self) -> bool:
@@ -112,15 +108,13 @@ class StepColumns:
         if self.ray_start is not None:
             self.ray_start[i], self.ray_end[i], self.ray_fraction[i] = r.rays
         m = r.rules
-        start, end = self.rows, self.rows + len(m.id)
-        if end > len(self.id):
+        start, end = self.rows, self.rows + m.ints.shape[1]
+        if end > self.ints.shape[1]:
             self._grow_rules(end)
-        self.id[start:end] = m.id
+        self.ints[:, start:end] = m.ints
         self.care[start:end] = m.care
         self.value[start:end] = m.value
-        self.rule_action[start:end] = m.action
         self.params[:, start:end] = m.params
-        self.numerosity[start:end] = m.numerosity
         self.rows = self.row_end[i] = end
         for event in r.events:
             self.events.append((r.step, event))
@@ -273,19 +267,19 @@ class RerunRecorder(Recorder):
             bits=pa.array(c.bits[:n].ravel())).partition([n_bits] * n))
         rows = int(c.row_end[n - 1])
         lengths = np.diff(c.row_end[:n], prepend=0)
-        first, inverse = _first_and_inverse(c.id[:rows])  # each rule's text is made once
+        ids, actions, numerosity = c.ints[:, :rows]
+        first, inverse = _first_and_inverse(ids)  # each rule's text is made once
         chars = conditions_to_chars(c.care[first], c.value[first], n_bits)
         texts = pa.StringArray.from_buffers(len(first), pa.py_buffer(np.arange(len(first) + 1, dtype=np.int32)
                                                                      * n_bits), pa.py_buffer(chars.tobytes()))
         conditions = texts.take(pa.array(inverse))
         chosen = np.repeat(c.action[:n], lengths)
-        values = {"id": c.id[:rows].astype(np.uint32), "condition": conditions,
-                  "action": c.rule_action[:rows].astype(np.uint16),
+        values = {"id": ids.astype(np.uint32), "condition": conditions, "action": actions.astype(np.uint16),
                   # float32 is exact to 7 digits and halves the file
                   "prediction": c.params[0, :rows].astype(np.float32),
                   "error": c.params[1, :rows].astype(np.float32), "fitness": c.params[2, :rows].astype(np.float32),
-                  "numerosity": c.numerosity[:rows].astype(np.uint32),
-                  "in_action_set": (c.rule_action[:rows] == chosen).astype(np.uint8)}  # 1: in [A]
+                  "numerosity": numerosity.astype(np.uint32),
+                  "in_action_set": (actions == chosen).astype(np.uint8)}  # 1: in [A]
         rec.send_columns(f"{p}/rules/match_set", indexes=index, columns=rr.AnyValues.columns(
             **{name: values[name] if name == "condition" else pa.array(values[name]) for name in RULE_COLUMNS}
         ).partition(lengths.tolist()))

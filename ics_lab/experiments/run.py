@@ -198,13 +198,12 @@ def _record(recorder: Recorder, task, session: Session, obs, action: int, reward
     xcs = session.xcs
     step = xcs.last
     pop = xcs.pop
-    match, ids = step.match_set, step.match_ids
+    match = step.match_set
     if pop.version != step.version:  # classifiers deleted since the match set was formed
-        alive = pop.id[match] == ids
-        match, ids = match[alive], ids[alive]
+        match = match[pop.id[match] == step.match_ids]
     # ndarray.take: a third of the time of fancy indexing on 2-D columns
-    rules = MatchSet(ids, pop.care.take(match, axis=0), pop.value.take(match, axis=0),
-                     pop.action.take(match), pop.params.take(match, axis=1)[:3], pop.numerosity.take(match))
+    rules = MatchSet(pop.ints.take(match, axis=1), pop.care.take(match, axis=0), pop.value.take(match, axis=0),
+                     pop.params.take(match, axis=1)[:3])
     clock["step"] += 1
     interval = recorder.image_interval
     image = task.image() if interval and task.has_camera and clock["step"] % interval == 0 else None

@@ -22,6 +22,7 @@ ORIGINS = ("covering", "ga", "taught", "loaded", "inserted")
 ORIGIN_CODE = {name: code for code, name in enumerate(ORIGINS)}
 
 PREDICTION, ERROR, FITNESS, ACTION_SET_SIZE = range(4)  # rows of Population.params
+ID, ACTION, NUMEROSITY = range(3)  # rows of Population.ints
 
 # The per-classifier columns, in the order a saved population stores them.
 COLUMNS = (
@@ -103,7 +104,13 @@ class Population:
         self.care = np.zeros((capacity, self.n_words), dtype=np.uint64)
         self.value = np.zeros((capacity, self.n_words), dtype=np.uint64)
         self.alive = np.zeros(capacity, dtype=bool)
-        self.action = np.zeros(capacity, dtype=np.int64)
+        # Identity, action and numerosity are the rows of one integer block: a recorder
+        # copies the match set's in one gather every step.
+        self.ints = np.zeros((3, capacity), dtype=np.int64)
+        self.id = self.ints[ID]
+        self.id[:] = -1
+        self.action = self.ints[ACTION]
+        self.numerosity = self.ints[NUMEROSITY]
         # The four learned parameters are the rows of one block, so an update gathers
         # and scatters them in one operation; the named columns are (contiguous) views of it.
         self.params = np.zeros((4, capacity))
@@ -113,8 +120,6 @@ class Population:
         self.action_set_size = self.params[ACTION_SET_SIZE]
         self.experience = np.zeros(capacity, dtype=np.int64)
         self.time_stamp = np.zeros(capacity, dtype=np.int64)
-        self.numerosity = np.zeros(capacity, dtype=np.int64)
-        self.id = np.full(capacity, -1, dtype=np.int64)
         self.origin = np.zeros(capacity, dtype=np.int8)
         self._free = list(range(capacity - 1, -1, -1))
         # (care, value, action) of each live slot as Python ints, and its inverse:
