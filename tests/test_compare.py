@@ -246,6 +246,38 @@ def test_ctrl_c_stops_the_workers_and_keeps_the_finished_runs(tmp_path):
     assert list((tmp_path / "runs").glob("*/run.json")) and not (tmp_path / "results.parquet").exists()
 
 
+def _workers_of(pid: int) -> list[int]:
+    """The pool's worker processes of ``pid`` (spawned children, not its resource tracker)."""
+    workers = []
+    for child in Path(f"/proc/{pid}/task/{pid}/children").read_text().split():
+        try:
+            if b"spawn_main" in Path(f"/proc/{child}/cmdline").read_bytes():
+                workers.append(int(child))
+        except OSError:  # it ended meanwhile
+            pass
+    return workers
+
+
+def test_a_dead_worker_fails_its_runs_not_the_sweep(tmp_path):
+    args = ["compare", "woods2", "--teachers", "none,oracle", "--seeds", "3", "--problems", "300", "--workers", "2",
+            "--out", str(tmp_path)]
+    proc = subprocess.Popen([sys.executable, "-m", "ics_lab.cli", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    deadline = time.time() + 120
+    while time.time() < deadline and not list((tmp_path / "runs").glob("*/run.json")):
+        time.sleep(0.02)
+    workers = _workers_of(proc.pid)
+    assert workers, "the sweep should be running on worker processes"
+    os.kill(workers[0], signal.SIGKILL)  # as the out-of-memory killer would
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 2 and "runs failed" in stderr and "worker process died" in stderr, stderr
+    assert "Traceback" not in stderr
+    kept = len(list((tmp_path / "runs").glob("*/run.json")))
+    assert kept >= 1 and list((tmp_path / "runs").glob("*/error.txt"))
+    again = _cli(*args)
+    assert again.returncode == 0 and f"{kept} already finished" in again.stderr, again.stderr
+
+
 def test_a_failed_run_is_reported_and_redone(tmp_path, monkeypatch):
     import ics_lab.experiments.sweep as sweep_module
 
