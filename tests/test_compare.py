@@ -295,7 +295,7 @@ def test_a_failed_run_is_reported_and_redone(tmp_path, monkeypatch):
     assert len(list(tmp_path.glob("runs/*/run.json"))) == 3 and not (tmp_path / "results.parquet").exists()
     monkeypatch.setattr(sweep_module, "run", real)
     text = compare(SMALL, tmp_path, workers=1, quiet=True)
-    assert "3 kept from before, 1 run now" in text and not (tmp_path / "runs" / "oracle-s1" / "error.txt").exists()
+    assert "3 kept from before, 1 computed now" in text and not (tmp_path / "runs" / "oracle-s1" / "error.txt").exists()
 
 
 def test_progress_line_names_done_running_left(tmp_path):

@@ -285,5 +285,5 @@ def compare(sweep: Sweep, out: Path, *, milestones=None, workers=None, backend: 
     plot_effort(table, metric, milestones, out / "effort.png", sweep.base.task)
     write_table(table, out / "results")  # last: the complete table of a complete sweep
     text = format_comparison(summary, tests, metric, lower)
-    return text + (f"{len(result.jobs)} runs ({result.kept} kept from before, {result.computed} run now in "
+    return text + (f"{len(result.jobs)} runs ({result.kept} kept from before, {result.computed} computed now in "
                    f"{result.seconds:.1f} s)\n")
