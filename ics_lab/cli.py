@@ -39,11 +39,17 @@ def _spec(args, task: str, teacher: str = "none", seed: int = 0, problems: int =
     return RunSpec(
         task=task, teacher=teacher, seed=seed, problems=problems,
         task_options=task_options(task, args.option), xcs=xcs_overrides(args.xcs),
-        trigger=args.trigger, teachings=None if args.teachings < 0 else args.teachings,
+        trigger=args.trigger, teachings=_budget(args.teachings),
         steps_per_teaching=args.steps_per_teaching, taught_condition=args.taught_condition,
         taught_prediction=args.taught_prediction, taught_error=args.taught_error,
         taught_fitness=args.taught_fitness, covering=args.covering,
     )
+
+
+def _budget(teachings: int) -> int | None:
+    if teachings < -1:
+        raise ConfigError(f"--teachings {teachings}: give a budget >= 0, or -1 for no limit")
+    return None if teachings == -1 else teachings
 
 
 def _task_spec(args, task: str):
@@ -141,9 +147,10 @@ def _print_evaluation(spec, policies: list[str], episodes: int, seed: int, title
     if title:
         print(f"{title} ({episodes} episodes each)")
     width = max(12, max(len(p) for p in policies) + 2)
-    print(f"{'policy':<{width}}" + "".join(f"{name:>12}" for name in names))
+    column = max(12, max(len(n) for n in names) + 2)
+    print(f"{'policy':<{width}}" + "".join(f"{name:>{column}}" for name in names))
     for policy, figures in results.items():
-        print(f"{policy:<{width}}" + "".join(f"{figures[k]:>12.3f}" for k in names))
+        print(f"{policy:<{width}}" + "".join(f"{figures[k]:>{column}.3f}" for k in names))
 
 
 def cmd_agree(args) -> int:
@@ -171,7 +178,10 @@ def cmd_tasks(args) -> int:
     for name, cls in sorted(tasks().items()):
         print(f"{name:<14}{cls.summary}")
         for key, spec in cls.options.items():
-            print(f"    --option {key}=<{spec.type.__name__}>  {spec.help} (default {spec.default})")
+            default = "" if spec.default is None else f" (default {spec.default})"
+            print(f"    --option {key}=<{spec.type.__name__}>  {spec.help}{default}")
+        if cls.xcs_defaults:
+            print("    XCS defaults (--xcs NAME=VALUE): " + ", ".join(f"{k}={v}" for k, v in cls.xcs_defaults.items()))
     return 0
 
 
@@ -180,9 +190,10 @@ def cmd_teachers(args) -> int:
 
     for name, cls in sorted(teachers().items()):
         sees = "its base's view" if cls.wraps else cls.sees
-        print(f"{name:<10}sees {sees:<17}{cls.summary}")
+        print(f"{name:<14} sees {sees:<17} {cls.summary}")
         for key, spec in cls.params.items():
-            print(f"    {name}:{key}=<{spec.type.__name__}>  {spec.help} (default {spec.default})")
+            default = "" if spec.default is None else f" (default {spec.default})"
+            print(f"    {name}:{key}=<{spec.type.__name__}>  {spec.help}{default}")
     return 0
 
 

@@ -162,6 +162,11 @@ def test_view_command_and_errors(tmp_path, woods2_recording):
     proc = subprocess.run([sys.executable, "-m", "ics_lab.cli", "view", str(tmp_path / "none")],
                           capture_output=True, text=True)
     assert proc.returncode == 2 and "no recording there" in proc.stderr and "Traceback" not in proc.stderr
+    (tmp_path / "sweep").mkdir()
+    (tmp_path / "sweep" / "sweep.json").write_text("{}")
+    proc = subprocess.run([sys.executable, "-m", "ics_lab.cli", "view", str(tmp_path / "sweep")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "a comparison's folder; view one of its runs" in proc.stderr
     bad = tmp_path / "bad.rrd"
     bad.write_bytes(b"not a recording")
     from ics_lab.errors import FileFormatError

@@ -96,6 +96,7 @@ def cli(*args, cwd=None):
     (["run", "woods2", "--option", "map=/no/such/map.txt", "--out", "OUT"], "cannot read the map"),
     (["run", "woods2", "--problems", "0", "--out", "OUT"], "--problems 0"),
     (["population", "NOFILE"], "no such file"),
+    (["run", "woods2", "--teachings", "-2", "--out", "OUT"], "--teachings -2: give a budget >= 0, or -1"),
 ])
 def test_cli_bad_input_is_a_clear_error(tmp_path, args, needle):
     args = [str(tmp_path / "out") if a == "OUT" else str(tmp_path / "x.npz") if a == "NOFILE" else a for a in args]
@@ -178,3 +179,15 @@ def test_unwritable_output_fails_before_the_run(tmp_path):
     blocker.write_text("x")
     with pytest.raises(ConfigError, match="not a folder"):
         run(RunSpec("woods2", problems=5), blocker)
+
+
+def test_run_folder_commands_and_replacing_a_recorded_run(tmp_path):
+    out = tmp_path / "r"
+    assert cli("run", "woods2", "--problems", "3", "--quiet", "--record", "--out", str(out)).returncode == 0
+    shown = cli("population", str(out), "--limit", "2")  # a run folder stands for its population.npz
+    assert shown.returncode == 0 and "more (" in shown.stdout and "--all" in shown.stdout, shown.stderr
+    replaced = cli("run", "woods2", "--problems", "3", "--quiet", "--force", "--out", str(out))
+    assert replaced.returncode == 0 and not (out / "run.rrd").exists()  # not the replaced run's recording
+    listed = cli("teachers")
+    assert "wall_follower  sees" in listed.stdout and "(default None)" not in listed.stdout
+    assert "XCS defaults (--xcs NAME=VALUE): " in cli("tasks").stdout

@@ -25,6 +25,9 @@ def view(run: str | Path, dry_run: bool = False) -> list[str]:
     if path.is_dir():
         path = path / "run.rrd"
     if not path.is_file():
+        if (path.parent / "sweep.json").is_file():
+            raise FileFormatError(f"{path.parent}: a comparison's folder; view one of its runs, "
+                                  f"{path.parent}/runs/NAME (recorded with ics-lab compare ... --record first)")
         raise FileFormatError(f"{path}: no recording there; make one with ics-lab run TASK ... --record --out DIR")
     binary = rerun_binary()
     command = [binary, str(path)]

@@ -75,10 +75,13 @@ class RunResult:
 
 
 def load_population(path: str | Path) -> XCS:
-    """A saved population, with the covering it was trained with."""
+    """A saved population (or a run folder's population.npz), with the covering it was trained with."""
     from ics_lab.xcs.storage import read_header
 
-    name = read_header(Path(path)).get("coverer", "random")
+    path = Path(path)
+    if path.is_dir():
+        path = path / "population.npz"
+    name = read_header(path).get("coverer", "random")
     return XCS.load(path, coverer=COVERINGS.get(name, RandomCovering)())
 
 
@@ -282,6 +285,8 @@ def run(spec: RunSpec, out: str | Path | None = None, progress=None, overwrite: 
     result = RunResult(spec, columns, xcs, seconds, tuple(task.summary_metrics))
     if out is not None:
         save_run(result, Path(out), task)
+        if not record:  # a recording left by the run this one replaced would show the wrong run
+            (Path(out) / "run.rrd").unlink(missing_ok=True)
     return result
 
 

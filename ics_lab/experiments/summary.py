@@ -109,7 +109,8 @@ def format_summary(rows: list[dict]) -> str:
     lines = []
     for metric in dict.fromkeys(r["metric"] for r in rows):
         fmt = "{:.4f}" if metric == "system_error" else "{:.2f}"
-        head = f"{metric} (mean over the {WINDOW} exploit problems up to k; 95% interval over runs)"
+        head = (f"{metric} (at k: the mean over exploit problems k-{WINDOW - 1}..k, 1..k for k < {WINDOW}; "
+                "95% Student-t interval over runs)")
         lines.append(head)
         lines.append(f"  {'teacher':<16}{'runs':>5}" + "".join(f"{'k=' + str(k):>26}" for k in milestones))
         for teacher in dict.fromkeys(r["teacher"] for r in rows if r["metric"] == metric):
@@ -118,8 +119,12 @@ def format_summary(rows: list[dict]) -> str:
             text = ""
             for k in milestones:
                 r = cells.get(k)
-                cell = "" if r is None else \
-                    f"{fmt.format(r['mean'])} [{fmt.format(r['ci_low'])}, {fmt.format(r['ci_high'])}]"
+                if r is None:
+                    cell = ""
+                elif r["runs"] < 2:  # one run: no interval
+                    cell = fmt.format(r["mean"])
+                else:
+                    cell = f"{fmt.format(r['mean'])} [{fmt.format(r['ci_low'])}, {fmt.format(r['ci_high'])}]"
                 text += f"{cell:>26}"
             lines.append(f"  {teacher:<16}{runs:>5}{text}")
         lines.append("")

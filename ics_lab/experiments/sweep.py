@@ -270,7 +270,8 @@ def _difference(held: dict, wanted: dict) -> str:
                 inner = [k for k in wanted[key] if held[key].get(k) != wanted[key][k]]
                 if inner:
                     k = inner[0]
-                    return f"{key}.{k} is {held[key].get(k)!r} there, {wanted[key][k]!r} here"
+                    name = k if key == "base" else f"{key}.{k}"  # base: the options the runs share
+                    return f"{name} is {held[key].get(k)!r} there, {wanted[key][k]!r} here"
             return f"{key} is {held.get(key)!r} there, {wanted[key]!r} here"
     return "its sweep.json differs"
 

@@ -79,7 +79,7 @@ class PopulationTable:
                 f"{d['origin'][i]:<8}"
             )
         if n < len(self):
-            lines.append(f"... {len(self) - n} more (format(limit=None) shows all)")
+            lines.append(f"... {len(self) - n} more (format(limit=None) shows all; ics-lab population --all)")
         return "\n".join(lines)
 
     def __str__(self) -> str:
