@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from ics_lab.assets import models_dir
-from ics_lab.errors import ConfigError, FileFormatError, UnknownNameError
+from ics_lab.errors import ConfigError, FileFormatError, IcsLabError, UnknownNameError
 from ics_lab.sim.world import ARENAS, AXLE, IR_NAMES, WHEEL_RADIUS, World
 
 SCENES = sorted(str(p) for p in models_dir().glob("*/*.xml") if p.name != "diffdrive.xml")
@@ -101,6 +101,38 @@ def test_camera_renders_without_rays_or_shadows():
 
     assert CameraFeature().encode(world.ir(), image).tolist() == [1, 1, 1]  # the orange wall fills the view
     world.close()
+
+
+def test_camera_matches_mujoco_renderer_and_shares_one_gl_context():
+    from ics_lab.sim import camera
+
+    def reference(world):  # mujoco's own renderer, with a GL context of its own
+        renderer = mujoco.Renderer(world.model, height=48, width=64)
+        option = mujoco.MjvOption()
+        option.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = False
+        renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        renderer.update_scene(world.data, camera="robot0/eye", scene_option=option)
+        image = renderer.render()
+        renderer.close()
+        return image
+
+    first, second = World("square", camera=(64, 48)), World("pillars", camera=(64, 48))
+    first.reset([(0.1, 0.1, 0.7)])
+    second.reset([(0.0, 0.2, -1.0)])
+    a, b = first.render(), second.render()
+    assert not np.array_equal(a, b)
+    assert np.array_equal(a, reference(first)) and np.array_equal(b, reference(second))
+    assert first._camera._gl is second._camera._gl is camera._thread.gl_context
+    first.close()
+    assert np.array_equal(second.render(), b)  # closing one world's camera leaves the other's
+    third = World("square", camera=(64, 48))
+    third.reset([(0.1, 0.1, 0.7)])
+    assert np.array_equal(third.render(), a)
+    image = third.render()
+    image[:] = 0  # every frame is a new array
+    assert np.array_equal(third.render(), a)
+    with pytest.raises(IcsLabError, match="camera size 800x600 is invalid"):
+        camera.OffscreenCamera(third.model, 800, 600)
 
 
 def test_bad_models_and_options(tmp_path):

@@ -19,6 +19,7 @@ import numpy as np
 from dm_control import mjcf
 
 from ics_lab.assets import model_path
+from ics_lab.sim.camera import OffscreenCamera
 from ics_lab.errors import FileFormatError, IcsLabError, UnknownNameError, did_you_mean
 
 ARENAS = ("square", "lshape", "pillars")
@@ -149,7 +150,7 @@ class World:
                                   "actuators named left_wheel and right_wheel, like models/diffdrive/diffdrive.xml")
         self._ir = [np.array([m.sensor_adr[j] for j in ids]) for ids in sensor_ids]
         self._ir_sites = [np.array([m.sensor_objid[j] for j in ids]) for ids in sensor_ids]
-        self._renderer = None
+        self._camera = None  # OffscreenCamera, made at the first render
         self.camera = camera
         self.time = 0.0
 
@@ -216,18 +217,11 @@ class World:
         """The robot's camera image (height x width x 3, uint8), without shadows or IR rays."""
         if self.camera is None:
             raise IcsLabError("this world has no camera: make it with camera=(width, height)")
-        if self._renderer is None:
-            width, height = self.camera
-            # No text is drawn: the smallest font makes the GL context 7 times faster to set up.
-            self._renderer = mujoco.Renderer(self.model, height=height, width=width,
-                                             font_scale=mujoco.mjtFontScale.mjFONTSCALE_50)
-            self._scene_option = mujoco.MjvOption()
-            self._scene_option.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = False
-            self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-        self._renderer.update_scene(self.data, camera=f"robot{robot}/eye", scene_option=self._scene_option)
-        return self._renderer.render()
+        if self._camera is None:
+            self._camera = OffscreenCamera(self.model, *self.camera)
+        return self._camera.render(self.data, f"robot{robot}/eye")
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        if self._camera is not None:
+            self._camera.close()
+            self._camera = None

@@ -1,0 +1,84 @@
+"""Offscreen rendering of a model's cameras into small images.
+
+Every camera of a thread draws in one OpenGL context, made on first use and kept
+for the life of the thread. A software renderer (Mesa llvmpipe) pays about 0.1 s the
+first time a context draws (its shaders are compiled then); a run that builds a new
+world, as every run of a sweep does, would pay it again with a context of its own.
+With the shared context a new world's camera is ready in a few milliseconds. Each
+camera keeps its own MuJoCo render context (the model's textures and the offscreen
+framebuffer) inside the shared one, and frees it on ``close``.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import ics_lab.sim  # noqa: F401  (sets MUJOCO_GL before mujoco loads)
+import mujoco
+import numpy as np
+
+from ics_lab.errors import IcsLabError
+
+MAX_SIZE = (640, 480)  # the largest image a camera renders (MuJoCo's default offscreen framebuffer)
+
+_thread = threading.local()
+
+
+def _gl_context():
+    """This thread's OpenGL context, made current."""
+    context = getattr(_thread, "gl_context", None)
+    if context is None:
+        from mujoco.gl_context import GLContext  # the backend MUJOCO_GL names
+
+        context = _thread.gl_context = GLContext(*MAX_SIZE)
+    context.make_current()
+    return context
+
+
+class OffscreenCamera:
+    """Renders ``model``'s named cameras at ``width`` x ``height``, without shadows and
+    without rangefinder rays; ``render`` returns a new (height, width, 3) uint8 image."""
+
+    def __init__(self, model: mujoco.MjModel, width: int, height: int) -> None:
+        buffer = (model.vis.global_.offwidth, model.vis.global_.offheight)
+        if not (0 < width <= buffer[0] and 0 < height <= buffer[1]):
+            raise IcsLabError(f"camera size {width}x{height} is invalid: give at most the model's offscreen "
+                              f"framebuffer, {buffer[0]}x{buffer[1]}")
+        self.model, self.width, self.height = model, width, height
+        self._gl = _gl_context()
+        # No text is drawn: the smallest font makes the render context quicker to set up.
+        self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_50)
+        self._scene = mujoco.MjvScene(model, maxgeom=1000 + 2 * model.ngeom)
+        self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        self._option = mujoco.MjvOption()
+        self._option.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = False
+        self._camera = mujoco.MjvCamera()
+        self._camera.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self._rect = mujoco.MjrRect(0, 0, width, height)
+
+    def render(self, data: mujoco.MjData, camera: str) -> np.ndarray:
+        if self._context is None:
+            raise IcsLabError("this camera was closed")
+        camera_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
+        if camera_id < 0:
+            raise IcsLabError(f"the model has no camera named {camera!r}")
+        self._gl.make_current()
+        self._camera.fixedcamid = camera_id
+        mujoco.mjv_updateScene(self.model, data, self._option, None, self._camera, mujoco.mjtCatBit.mjCAT_ALL,
+                               self._scene)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._context)
+        mujoco.mjr_render(self._rect, self._scene, self._context)
+        pixels = np.empty((self.height, self.width, 3), dtype=np.uint8)
+        mujoco.mjr_readPixels(pixels, None, self._rect, self._context)
+        return pixels[::-1].copy()  # OpenGL's rows run bottom to top
+
+    def close(self) -> None:
+        if self._context is not None:
+            self._gl.make_current()
+            self._context.free()
+            self._context = None
+
+    def __del__(self) -> None:
+        # Only in the thread that made the context: elsewhere it cannot be made current.
+        if getattr(self, "_context", None) is not None and getattr(_thread, "gl_context", None) is self._gl:
+            self.close()
