@@ -66,14 +66,18 @@ class Task(abc.ABC):
     has_camera: ClassVar[bool] = False
 
     def layout(self) -> dict[str, list]:
-        """Static geometry: ``segments`` (x0, y0, x1, y1), ``circles`` (x, y, r), ``cells`` (x, y, kind)."""
+        """Static geometry: ``segments`` (x0, y0, x1, y1), ``circles`` (x, y, r), ``cells`` (x, y, kind),
+        and for the robots ``robot_radius`` and ``ray_reach`` (see ``rays``)."""
         return {}
 
     def pose(self, robot: int = 0) -> tuple[float, float, float] | None:
         return None
 
     def rays(self, robot: int = 0):
-        """IR rays as (starts, ends, distance / range) for the display, or None."""
+        """IR rays for the display, or None: (starts, directions, lengths), each ray's start
+        point and unit direction in the world, (n, 3), and the length it reads, (n,); with
+        ``layout()["ray_reach"]``, the length of a ray that sees nothing. The arrays may be
+        views of the simulation state, valid until the next step: a recorder copies them."""
         return None
 
     def image(self, robot: int = 0) -> np.ndarray | None:

@@ -186,7 +186,8 @@ class WallFollow(Task):
     def layout(self) -> dict[str, list]:
         walls = [w for w in self.sim.walls]
         return {"segments": [(w.x0, w.y0, w.x1, w.y1) for w in walls if not w.radius],
-                "circles": [(w.x0, w.y0, w.radius) for w in walls if w.radius], "robot_radius": BODY_RADIUS}
+                "circles": [(w.x0, w.y0, w.radius) for w in walls if w.radius], "robot_radius": BODY_RADIUS,
+                "ray_reach": IR_RANGE}
 
     def pose(self, robot: int = 0) -> tuple[float, float, float]:
         return self.sim.pose(robot)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import subprocess
@@ -87,6 +88,35 @@ def test_woods2_match_sets_and_decisions_are_plausible(woods2_recording):
     assert re.match(r"teaching started \(\d+ left\)", events[0]) and "taught rule inserted" in events
 
 
+def test_recorded_match_sets_are_the_learners_at_each_step(tmp_path, monkeypatch):
+    """The recorder gathers rules straight from the population: each step's rows equal a
+    copy taken at that step, across sends and grown rule columns."""
+    from ics_lab.xcs.population import condition_to_text, words_to_int
+
+    monkeypatch.setattr(rerun_recorder, "FLUSH_STEPS", 5)
+    seen = []
+    step = rerun_recorder.RerunRecorder.step
+
+    def spy(self, record):
+        seen.append(record.rules.columns())
+        step(self, record)
+
+    monkeypatch.setattr(rerun_recorder.RerunRecorder, "step", spy)
+    run(RunSpec("woods2", "none", seed=3, problems=10), tmp_path, record=True)
+    rec = Recording(tmp_path / "run.rrd")
+    column = {name: rec.values("/robot0/rules/match_set", name)
+              for name in ("id", "condition", "action", "prediction", "error", "fitness", "numerosity")}
+    assert len(seen) == len(column["id"]) > 100
+    assert max(len(s["id"]) for s in seen) > 1
+    for i, copy in enumerate(seen):
+        for name in ("id", "action", "numerosity"):
+            assert list(column[name][i]) == copy[name].tolist(), (i, name)
+        for name in ("prediction", "error", "fitness"):
+            assert np.array_equal(np.array(column[name][i], dtype=np.float32), copy[name].astype(np.float32))
+        texts = [condition_to_text(words_to_int(c), words_to_int(v), 24) for c, v in zip(copy["care"], copy["value"])]
+        assert list(column["condition"][i]) == texts
+
+
 def test_robot_recording_has_rays_camera_and_blueprint(robot_recording):
     rec, result = robot_recording
     steps = 80  # one explore and one exploit episode of 40 steps
@@ -103,8 +133,9 @@ def test_robot_recording_has_rays_camera_and_blueprint(robot_recording):
     assert all(len(h) <= 8 for h in rec.values("/world/ir_hits/robot0", "Points3D:positions"))
     origins = rec.values("/world/ir/robot0", "Arrows3D:origins")
     positions = rec.values("/world/path/robot0", "Points3D:positions")
-    for origin, position in zip(origins, positions):  # rays start on the robot, in world coordinates
-        assert all(abs(o[0] - position[0][0]) < 0.06 and abs(o[1] - position[0][1]) < 0.06 for o in origin)
+    for origin, position in zip(origins, positions):  # rays start on the robot's rim, in world coordinates
+        assert all(0.03 < math.hypot(o[0] - position[0][0], o[1] - position[0][1]) < 0.04 for o in origin)
+    assert len({tuple(o[0]) for o in origins}) > steps // 2  # each step's own rays
     for name in ("in_band", "along_wall", "collisions", "perimeter"):  # the task's metrics, per problem
         assert rec.rows[f"/plots/exploit/{name}"] == 1
     assert rec.values("/plots/exploit/in_band", "Scalars:scalars", order_by="problem")[0][0] == \
@@ -177,12 +208,13 @@ def test_view_command_and_errors(tmp_path, woods2_recording):
         rerun_recorder.RerunRecorder(tmp_path / "x.rrd", image_interval=-1)
 
 
-def test_first_and_inverse_matches_numpy_unique():
+def test_one_of_each_id_and_the_inverse_match_numpy_unique():
     rng = np.random.default_rng(0)
     ids = rng.integers(5, 60, 500)
-    first, inverse = rerun_recorder._first_and_inverse(ids)
-    _, first_np, inverse_np = np.unique(ids, return_index=True, return_inverse=True)
-    assert (first == first_np).all() and (inverse == inverse_np).all()
+    one, inverse = rerun_recorder._one_of_each(ids)
+    unique, inverse_np = np.unique(ids, return_inverse=True)
+    assert (ids[one] == unique).all() and (inverse == inverse_np).all()
+    assert all(len(part) == 0 for part in rerun_recorder._one_of_each(ids[:0]))
 
 
 def test_rerun_verifies_the_recordings(tmp_path):

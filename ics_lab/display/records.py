@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from ics_lab.xcs.population import Population
 
 
 DEFAULT_IMAGE_INTERVAL = 20  # steps between recorded camera frames: 2 s at 10 Hz, about 10% of a robot run's time
@@ -15,21 +18,29 @@ RULE_COLUMNS = ("id", "condition", "action", "prediction", "error", "fitness", "
 
 @dataclass(slots=True)
 class MatchSet:
-    """The match set at one step as columns, one entry per macroclassifier.
+    """The match set at one step: the learner's population and the rows (slots) of the
+    match set's macroclassifiers in it.
 
-    ``ints`` rows are id, action and numerosity; ``params`` rows prediction, error and
-    fitness. Conditions stay as the learner's words (texts are made for many steps at
-    once with ``ics_lab.xcs.population.conditions_to_chars``).
+    Valid only while ``Recorder.step`` runs: the learner changes the population at its
+    next step, so a recorder copies what it keeps, the moment it gets it (``columns``
+    does; a recorder that keeps many steps gathers straight into its own arrays).
+    Conditions stay as the learner's words: texts are made for many steps at once
+    with ``ics_lab.xcs.population.conditions_to_chars``.
     """
 
-    ints: np.ndarray  # (3, k)
-    care: np.ndarray  # (k, n_words)
-    value: np.ndarray  # (k, n_words)
-    params: np.ndarray  # (3, k)
+    population: Population
+    rows: np.ndarray
 
-    @property
-    def id(self) -> np.ndarray:
-        return self.ints[0]
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Copies of the match set's columns: id, action, numerosity, care, value,
+        prediction, error and fitness."""
+        pop, rows = self.population, self.rows
+        return {"id": pop.id[rows], "action": pop.action[rows], "numerosity": pop.numerosity[rows],
+                "care": pop.care[rows], "value": pop.value[rows], "prediction": pop.prediction[rows],
+                "error": pop.error[rows], "fitness": pop.fitness[rows]}
 
 
 @dataclass(slots=True)

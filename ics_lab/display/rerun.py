@@ -32,7 +32,7 @@ import pyarrow as pa
 
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL, RULE_COLUMNS, Recorder, StepRecord
 from ics_lab.errors import IcsLabError
-from ics_lab.xcs.population import conditions_to_chars
+from ics_lab.xcs.population import ERROR, FITNESS, PREDICTION, conditions_to_chars
 
 PATH_STEPS = 400  # the trail: the positions of the last steps, shown by the "path" view
 FLUSH_STEPS = 2000  # steps buffered before they are sent
@@ -50,42 +50,44 @@ def import_rerun():
 
 
 class StepColumns:
-    """One robot's steps as preallocated columns, filled one row per step; the match
-    sets' rows go into growable rule columns (``row_end[i]``: rows up to step i).
-    Used once: rerun reads the sent arrays in place, so they are never refilled."""
+    """One robot's steps as columns: scalars in lists, arrays preallocated and filled one
+    row per step, the match sets' rules gathered from the population straight into
+    growable rule columns (``row_end[i]``: rules up to step i). Used once: rerun reads
+    the sent arrays in place, so they are never refilled."""
 
     def __init__(self, first: StepRecord, capacity: int) -> None:
         self.capacity = capacity
-        self.step = np.empty(capacity, dtype=np.int64)
-        self.sim_time = np.empty(capacity)
-        self.problem = np.empty(capacity, dtype=np.int64)
-        self.reward = np.empty(capacity)
-        self.action = np.empty(capacity, dtype=np.int64)
+        self.step: list[int] = []
+        self.sim_time: list[float] = []
+        self.problem: list[int] = []
+        self.reward: list[float] = []
+        self.action: list[int] = []
+        self.decisions: list[tuple[str, str]] = []  # action name, who chose it
+        self.pose: list[tuple] | None = None if first.pose is None else []
+        self.events: list[tuple[int, str]] = []
         self.row_end = np.empty(capacity, dtype=np.int64)
         self.bits = np.empty((capacity, len(first.bits)), dtype=np.uint8)
         self.pa = np.empty((capacity, len(first.prediction_array)))
-        self.pose = None if first.pose is None else np.empty((capacity, 3))
-        self.ray_start = self.ray_end = self.ray_fraction = None
+        self.ray_start = self.ray_direction = self.ray_length = None
         if first.rays is not None:
             k = len(first.rays[0])
-            self.ray_start, self.ray_end = np.empty((capacity, k, 3)), np.empty((capacity, k, 3))
-            self.ray_fraction = np.empty((capacity, k))
-        self._allocate_rules(capacity * 64, first.rules.care.shape[1])  # pages are touched only when used
+            self.ray_start, self.ray_direction = np.empty((capacity, k, 3)), np.empty((capacity, k, 3))
+            self.ray_length = np.empty((capacity, k))
+        pop = first.rules.population
+        self._allocate_rules(capacity * 64, pop.care.shape[1], pop.params.shape[0])  # pages are touched only when used
         self.n = 0
         self.rows = 0
-        self.decisions: list[tuple[str, str]] = []  # action name, who chose it
-        self.events: list[tuple[int, str]] = []
 
-    def _allocate_rules(self, rows: int, n_words: int) -> None:
-        self.ints = np.empty((3, rows), dtype=np.int64)  # id, action, numerosity
+    def _allocate_rules(self, rows: int, n_words: int, n_params: int) -> None:
+        self.ints = np.empty((3, rows), dtype=np.int64)  # the population's: id, action, numerosity
         self.care = np.empty((rows, n_words), dtype=np.uint64)
         self.value = np.empty((rows, n_words), dtype=np.uint64)
-        self.params = np.empty((3, rows))  # prediction, error, fitness
+        self.params = np.empty((n_params, rows))  # the population's: prediction, error, fitness, ...
 
     def _grow_rules(self, needed: int) -> None:
         rows = self.rows
         ints, care, value, params = self.ints, self.care, self.value, self.params
-        self._allocate_rules(max(needed, 2 * ints.shape[1]), care.shape[1])
+        self._allocate_rules(max(needed, 2 * ints.shape[1]), care.shape[1], params.shape[0])
         self.ints[:, :rows], self.params[:, :rows] = ints[:, :rows], params[:, :rows]
         self.care[:rows], self.value[:rows] = care[:rows], value[:rows]
 
@@ -95,45 +97,66 @@ class StepColumns:
 
     def add(self, r: StepRecord) -> None:
         i = self.n
-        self.step[i] = r.step
-        self.sim_time[i] = r.sim_time
-        self.problem[i] = r.problem
-        self.reward[i] = r.reward
-        self.action[i] = r.action
+        self.step.append(r.step)
+        self.sim_time.append(r.sim_time)
+        self.problem.append(r.problem)
+        self.reward.append(r.reward)
+        self.action.append(r.action)
         self.decisions.append((r.action_name, r.chosen_by))
         self.bits[i] = r.bits
         self.pa[i] = r.prediction_array
         if self.pose is not None:
-            self.pose[i] = r.pose
+            self.pose.append(r.pose)
         if self.ray_start is not None:
-            self.ray_start[i], self.ray_end[i], self.ray_fraction[i] = r.rays
-        m = r.rules
-        start, end = self.rows, self.rows + m.ints.shape[1]
+            self.ray_start[i], self.ray_direction[i], self.ray_length[i] = r.rays  # copies of views
+        # The match set is copied now, one gather per block of the population. Measured
+        # during runs: gathering the 2-D blocks into a new array and copying that is
+        # quicker than gathering into the columns' (strided) slices, and the other way
+        # round for the words (mode="clip": the rows are valid, so numpy writes in place).
+        pop, rows = r.rules.population, r.rules.rows
+        start = self.rows
+        end = start + len(rows)
         if end > self.ints.shape[1]:
             self._grow_rules(end)
-        self.ints[:, start:end] = m.ints
-        self.care[start:end] = m.care
-        self.value[start:end] = m.value
-        self.params[:, start:end] = m.params
+        self.ints[:, start:end] = pop.ints.take(rows, axis=1)
+        self.params[:, start:end] = pop.params.take(rows, axis=1)
+        pop.care.take(rows, axis=0, out=self.care[start:end], mode="clip")
+        pop.value.take(rows, axis=0, out=self.value[start:end], mode="clip")
         self.rows = self.row_end[i] = end
-        for event in r.events:
-            self.events.append((r.step, event))
+        if r.events:
+            for event in r.events:
+                self.events.append((r.step, event))
         self.n = i + 1
 
 
-def _first_and_inverse(ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For ids (small non-negative integers): the position of each distinct id's first
-    occurrence, and for every position the index of its id among them (``np.unique``'s
-    return_index and return_inverse, in id order, without sorting)."""
+def _one_of_each(ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For ids (non-negative integers): a position of each distinct id, in id order, and
+    for every position the index of its id among them (``np.unique``'s return_index and
+    return_inverse, without sorting; any occurrence serves, as an id's condition never
+    changes)."""
     if len(ids) == 0:
         return ids.astype(np.intp), ids.astype(np.intp)
     low = int(ids.min())
     offset = ids - low
-    first_at = np.full(int(offset.max()) + 1, len(ids), dtype=np.intp)
-    np.minimum.at(first_at, offset, np.arange(len(ids)))
-    present = first_at < len(ids)
+    at = np.full(int(offset.max()) + 1, -1, dtype=np.intp)
+    at[offset] = np.arange(len(ids))  # where an id repeats, one of its positions stays
+    present = at >= 0
     rank = np.cumsum(present) - 1
-    return first_at[present], rank[offset]
+    return at[present], rank[offset]
+
+
+def _strings(texts: list[str], codes) -> pa.Array:
+    """An Arrow string column: row i is ``texts[codes[i]]``."""
+    return pa.array(texts, type=pa.string()).take(pa.array(codes, type=pa.int32()))
+
+
+def _texts(chars: np.ndarray, rows: np.ndarray) -> pa.Array:
+    """An Arrow string column of equal-length ASCII texts: row i is ``chars[rows[i]]``
+    (``chars``: one text per row, as character codes)."""
+    width = chars.shape[1]
+    data = np.ascontiguousarray(chars).view(f"V{width}").ravel().take(rows)  # one copy of each text's bytes
+    offsets = np.arange(len(rows) + 1, dtype=np.int32) * width
+    return pa.StringArray.from_buffers(len(rows), pa.py_buffer(offsets), pa.py_buffer(data))
 
 
 class RerunRecorder(Recorder):
@@ -156,6 +179,7 @@ class RerunRecorder(Recorder):
         self._images: list[tuple] = []
         self._image_bytes = 0
         self._last_step = 0
+        self._ray_reach = 1.0
 
     @property
     def tmp_path(self) -> Path:
@@ -167,6 +191,7 @@ class RerunRecorder(Recorder):
         rr, rec = self.rr, self.rec
         rec.send_blueprint(self._blueprint(task))
         layout = task.layout() if hasattr(task, "layout") else {}
+        self._ray_reach = float(layout.get("ray_reach", 1.0))  # rays are coloured by length / reach
         if layout.get("segments"):
             strips = [[(x0, y0, 0.0), (x1, y1, 0.0)] for x0, y0, x1, y1 in layout["segments"]]
             rec.log("world/walls", rr.LineStrips3D(strips, colors=(217, 140, 77)), static=True)
@@ -254,12 +279,16 @@ class RerunRecorder(Recorder):
     def _send_steps(self, robot: int, c: "StepColumns") -> None:
         rr, rec = self.rr, self.rec
         n = c.n
-        index = self._index(c.step[:n], c.sim_time[:n], c.problem[:n])
+        action = np.array(c.action, dtype=np.int64)
+        index = self._index(np.array(c.step, dtype=np.int64), np.array(c.sim_time),
+                            np.array(c.problem, dtype=np.int64))
         p = f"robot{robot}"
-        rec.send_columns(f"plots/{p}/reward", indexes=index, columns=rr.Scalars.columns(scalars=c.reward[:n]))
+        rec.send_columns(f"plots/{p}/reward", indexes=index,
+                         columns=rr.Scalars.columns(scalars=np.array(c.reward, dtype=float)))
+        kinds: dict[tuple[str, str], int] = {}
+        codes = [kinds.setdefault(decision, len(kinds)) for decision in c.decisions]
         rec.send_columns(f"{p}/decision", indexes=index, columns=rr.TextLog.columns(
-            text=[f"{name} by {who}" for name, who in c.decisions],
-            level=["INFO"] * n))
+            text=_strings([f"{name} by {who}" for name, who in kinds], codes), level=_strings(["INFO"], [0] * n)))
         # AnyValues columns are handed over as Arrow arrays: from numpy, rerun would
         # convert them element by element.
         n_bits = c.bits.shape[1]
@@ -268,16 +297,14 @@ class RerunRecorder(Recorder):
         rows = int(c.row_end[n - 1])
         lengths = np.diff(c.row_end[:n], prepend=0)
         ids, actions, numerosity = c.ints[:, :rows]
-        first, inverse = _first_and_inverse(ids)  # each rule's text is made once
-        chars = conditions_to_chars(c.care[first], c.value[first], n_bits)
-        texts = pa.StringArray.from_buffers(len(first), pa.py_buffer(np.arange(len(first) + 1, dtype=np.int32)
-                                                                     * n_bits), pa.py_buffer(chars.tobytes()))
-        conditions = texts.take(pa.array(inverse))
-        chosen = np.repeat(c.action[:n], lengths)
+        params = c.params[:, :rows]
+        one, inverse = _one_of_each(ids)  # each rule's text is made once
+        conditions = _texts(conditions_to_chars(c.care[one], c.value[one], n_bits), inverse)
+        chosen = np.repeat(action, lengths)
         values = {"id": ids.astype(np.uint32), "condition": conditions, "action": actions.astype(np.uint16),
                   # float32 is exact to 7 digits and halves the file
-                  "prediction": c.params[0, :rows].astype(np.float32),
-                  "error": c.params[1, :rows].astype(np.float32), "fitness": c.params[2, :rows].astype(np.float32),
+                  "prediction": params[PREDICTION].astype(np.float32),
+                  "error": params[ERROR].astype(np.float32), "fitness": params[FITNESS].astype(np.float32),
                   "numerosity": numerosity.astype(np.uint32),
                   "in_action_set": (actions == chosen).astype(np.uint8)}  # 1: in [A]
         rec.send_columns(f"{p}/rules/match_set", indexes=index, columns=rr.AnyValues.columns(
@@ -287,7 +314,7 @@ class RerunRecorder(Recorder):
         rec.send_columns(f"{p}/rules/prediction_array", indexes=index, columns=rr.Scalars.columns(
             scalars=np.nan_to_num(c.pa[:n], nan=0.0).ravel()).partition([k] * n))
         if c.pose is not None:
-            poses = c.pose[:n]
+            poses = np.array(c.pose, dtype=float)
             half = poses[:, 2] / 2.0  # yaw about z as quaternions (x, y, z, w)
             zeros = np.zeros(n)
             translation = np.column_stack([poses[:, 0], poses[:, 1], zeros])
@@ -297,12 +324,14 @@ class RerunRecorder(Recorder):
         if c.ray_start is not None:
             per_step = c.ray_start.shape[1]
             starts = c.ray_start[:n].reshape(-1, 3)
-            ends = c.ray_end[:n].reshape(-1, 3)
-            fraction = c.ray_fraction[:n].ravel()
+            lengths = c.ray_length[:n].ravel()
+            vectors = c.ray_direction[:n].reshape(-1, 3) * lengths[:, None]
+            ends = starts + vectors
+            fraction = np.clip(lengths / self._ray_reach, 0.0, 1.0)
             colours = np.column_stack([255 * (1 - fraction), 200 * fraction,
                                        np.full(len(fraction), 60)]).astype(np.uint8)
             rec.send_columns(f"world/ir/{p}", indexes=index, columns=rr.Arrows3D.columns(
-                origins=starts, vectors=ends - starts, colors=colours).partition([per_step] * n))
+                origins=starts, vectors=vectors, colors=colours).partition([per_step] * n))
             hit = fraction < 1.0
             rec.send_columns(f"world/ir_hits/{p}", indexes=index, columns=rr.Points3D.columns(
                 positions=ends[hit]).partition(hit.reshape(n, per_step).sum(axis=1).tolist()))

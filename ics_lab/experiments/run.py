@@ -197,16 +197,14 @@ def run_problem(task, session: Session, explore: bool, recorder: Recorder | None
 
 def _record(recorder: Recorder, task, session: Session, obs, action: int, reward: float, explore: bool,
             clock: dict) -> None:
-    """Hand the recorder this step: copies only (the recorder formats and sends many steps at once)."""
+    """Hand the recorder this step (it copies what it keeps, and formats and sends many steps at once)."""
     xcs = session.xcs
     step = xcs.last
     pop = xcs.pop
     match = step.match_set
     if pop.version != step.version:  # classifiers deleted since the match set was formed
         match = match[pop.id[match] == step.match_ids]
-    # ndarray.take: a third of the time of fancy indexing on 2-D columns
-    rules = MatchSet(pop.ints.take(match, axis=1), pop.care.take(match, axis=0), pop.value.take(match, axis=0),
-                     pop.params.take(match, axis=1)[:3])
+    rules = MatchSet(pop, match)  # the recorder copies it at once
     clock["step"] += 1
     interval = recorder.image_interval
     image = task.image() if interval and task.has_camera and clock["step"] % interval == 0 else None

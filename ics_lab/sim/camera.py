@@ -46,8 +46,15 @@ class OffscreenCamera:
                               f"framebuffer, {buffer[0]}x{buffer[1]}")
         self.model, self.width, self.height = model, width, height
         self._gl = _gl_context()
-        # No text is drawn: the smallest font makes the render context quicker to set up.
-        self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_50)
+        # The offscreen framebuffer is made the image's size (the pixels are the same; a
+        # smaller multisampled buffer is quicker to resolve and pollutes the caches less)
+        # and no text is drawn (the smallest font is the quickest to set up).
+        global_ = model.vis.global_
+        try:
+            global_.offwidth, global_.offheight = width, height
+            self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_50)
+        finally:
+            global_.offwidth, global_.offheight = buffer
         self._scene = mujoco.MjvScene(model, maxgeom=1000 + 2 * model.ngeom)
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
         self._option = mujoco.MjvOption()
@@ -79,6 +86,10 @@ class OffscreenCamera:
             self._context = None
 
     def __del__(self) -> None:
-        # Only in the thread that made the context: elsewhere it cannot be made current.
+        # Only in the thread that made the context (elsewhere it cannot be made current), and
+        # not once the interpreter is shutting down and the display may be gone.
         if getattr(self, "_context", None) is not None and getattr(_thread, "gl_context", None) is self._gl:
-            self.close()
+            try:
+                self.close()
+            except Exception:  # noqa: BLE001
+                pass

@@ -150,6 +150,7 @@ class World:
                                   "actuators named left_wheel and right_wheel, like models/diffdrive/diffdrive.xml")
         self._ir = [np.array([m.sensor_adr[j] for j in ids]) for ids in sensor_ids]
         self._ir_sites = [np.array([m.sensor_objid[j] for j in ids]) for ids in sensor_ids]
+        self._ir_sites = [slice(int(s[0]), int(s[-1]) + 1) if (np.diff(s) == 1).all() else s for s in self._ir_sites]
         self._camera = None  # OffscreenCamera, made at the first render
         self.camera = camera
         self.time = 0.0
@@ -176,14 +177,16 @@ class World:
         return np.where(raw < 0.0, IR_RANGE, np.minimum(raw, IR_RANGE))
 
     def ir_rays(self, robot: int = 0, ranges: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Each IR ray's start and end point in the world, and its range as a fraction of IR_RANGE
-        (``ranges``: the ones already read by ``ir``, if at hand)."""
+        """Each IR ray's start point and unit direction in the world, and its range (``ranges``:
+        the ones already read by ``ir``, if at hand). Where the sites are consecutive, as in
+        diffdrive.xml, starts and directions are views of the simulation state: valid until
+        the next step."""
         sites = self._ir_sites[robot]
-        starts = self.data.site_xpos[sites]  # a copy: fancy indexing
-        directions = self.data.site_xmat[sites].reshape(-1, 3, 3)[:, :, 2]  # a rangefinder looks along +z
-        if ranges is None:
-            ranges = self.ir(robot)
-        return starts, starts + directions * ranges[:, None], ranges / IR_RANGE
+        if isinstance(sites, slice):
+            starts, directions = self.data.site_xpos[sites], self.data.site_xmat[sites, 2::3]
+        else:
+            starts, directions = self.data.site_xpos[sites], self.data.site_xmat[sites][:, 2::3]
+        return starts, directions, self.ir(robot) if ranges is None else ranges  # a rangefinder looks along +z
 
     def wall_distance(self, robot: int = 0) -> float:
         """The true distance from the robot's body to the nearest wall surface."""
