@@ -2,8 +2,8 @@
 
 Runs the same run without and with ``record=True`` (run.rrd written beside the
 results), as ``--repeats`` pairs one after the other, and prints the median of the
-pairs' slowdowns with their range (target: at most 25%), and the median wall times.
-Timings on a shared machine drift by 10% and more between runs; a pair's two runs are
+pairs' slowdowns (target: at most 25%) with a 95% bootstrap interval of that median
+and the range, and the median wall times. Timings on a shared machine drift by 10% and more between runs; a pair's two runs are
 close in time, so their ratio is steadier than the ratio of separate bests. rerun is
 imported before the timings; the import, paid once by a process that records, is
 printed on its own.
@@ -18,6 +18,9 @@ import statistics
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
+from scipy import stats
 
 from ics_lab.experiments.run import RunSpec, run
 
@@ -50,13 +53,24 @@ def main(argv: list[str] | None = None) -> int:
                 run(spec, Path(tmp) / f"{repeat}-{record}", record=record, **interval)
                 times[record].append(time.perf_counter() - start)
         size = (Path(tmp) / "0-True" / "run.rrd").stat().st_size
-    slowdowns = [100 * (on / off - 1) for off, on in zip(times[False], times[True])]
+    slowdowns = np.array([100 * (on / off - 1) for off, on in zip(times[False], times[True])])
     off, on = statistics.median(times[False]), statistics.median(times[True])
+    low, high = _median_interval(slowdowns)
     print(f"{args.task} ({teacher}, {args.problems} problem pairs, {args.repeats} pairs of runs): median "
-          f"{off:.2f} s without recording, {on:.2f} s with; slowdown median {statistics.median(slowdowns):+.0f}% "
-          f"(range {min(slowdowns):+.0f}% to {max(slowdowns):+.0f}%; target <= +25%); run.rrd {size / 1e6:.1f} MB; "
-          f"importing rerun once: {import_seconds:.2f} s")
+          f"{off:.2f} s without recording, {on:.2f} s with; slowdown median {np.median(slowdowns):+.1f}% "
+          f"(95% bootstrap interval {low:+.1f}% to {high:+.1f}%, range {slowdowns.min():+.0f}% to "
+          f"{slowdowns.max():+.0f}%; target <= +25%); run.rrd {size / 1e6:.1f} MB; importing rerun once: "
+          f"{import_seconds:.2f} s")
     return 0
+
+
+def _median_interval(x: np.ndarray, level: float = 0.95) -> tuple[float, float]:
+    """Percentile-bootstrap interval of the median (seeded: the same timings give the same interval)."""
+    if len(x) < 2:
+        return float("nan"), float("nan")
+    result = stats.bootstrap((x,), np.median, confidence_level=level, n_resamples=9999, method="percentile",
+                             random_state=np.random.default_rng(0))
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
 if __name__ == "__main__":

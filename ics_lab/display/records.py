@@ -45,7 +45,12 @@ class MatchSet:
 
 @dataclass(slots=True)
 class StepRecord:
-    """One robot's step: what it sensed, which rules matched, what it did, who decided."""
+    """One robot's step: what it sensed, which rules matched, what it did, who decided.
+
+    A record is valid only while ``Recorder.step`` runs: ``rules`` and ``rays`` are views
+    of the learner's and the simulation's state, which the next step changes, so a
+    recorder copies what it keeps when it gets it.
+    """
 
     robot: int
     step: int  # global step of the run
@@ -64,7 +69,7 @@ class StepRecord:
     pose: tuple[float, float, float] | None = None  # x, y, yaw in the world
     image: np.ndarray | None = None  # camera frame, at the recorder's interval
     events: list[str] = field(default_factory=list)  # teaching started/ended, taught rule, proximity alarm
-    rays: tuple | None = None  # IR rays as (starts, ends, distance / range), where the task has them
+    rays: tuple | None = None  # IR rays as (starts, directions, lengths), where the task has them: Task.rays
 
 
 class Recorder:
