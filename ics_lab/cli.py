@@ -10,6 +10,16 @@ from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL
 from ics_lab.errors import ConfigError, IcsLabError
 
 
+def _image_interval(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is invalid: give a number of steps, or 0 for no camera frames")
+    return value
+
+
 def _add_learning_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("learner and teaching")
     g.add_argument("--xcs", action="append", default=[], metavar="NAME=VALUE",
@@ -223,7 +233,7 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="replace results already in --out")
     r.add_argument("--quiet", action="store_true", help="no progress line")
     r.add_argument("--record", action="store_true", help="also write run.rrd for the rerun viewer (ics-lab view DIR)")
-    r.add_argument("--image-interval", type=int, default=DEFAULT_IMAGE_INTERVAL, metavar="K",
+    r.add_argument("--image-interval", type=_image_interval, default=DEFAULT_IMAGE_INTERVAL, metavar="K",
                    help=f"with --record: a camera frame every K steps (default {DEFAULT_IMAGE_INTERVAL}; 0: none)")
     _add_learning_options(r)
     r.set_defaults(func=cmd_run)
@@ -253,7 +263,7 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--record", nargs="?", const="all", default="none", choices=("none", "first", "all"),
                    help="write run.rrd for the rerun viewer: for every run (--record or --record all), or only "
                    "for seed 0 of each teacher and setting (--record first)")
-    c.add_argument("--image-interval", type=int, default=DEFAULT_IMAGE_INTERVAL, metavar="K",
+    c.add_argument("--image-interval", type=_image_interval, default=DEFAULT_IMAGE_INTERVAL, metavar="K",
                    help=f"with --record: a camera frame every K steps (default {DEFAULT_IMAGE_INTERVAL}; 0: none)")
     c.add_argument("--out", required=True, metavar="DIR", help="output folder (the same folder resumes a sweep)")
     c.add_argument("--force", action="store_true", help="replace another sweep's results in --out")

@@ -324,6 +324,7 @@ def test_progress_line_names_done_running_left(tmp_path):
     (["--teachers", "none", "--milestones", "a"], "--milestones 'a'"),
     (["--teachers", "none", "--workers", "0"], "--workers 0"),
     (["--teachers", "none", "--ray-address", "auto"], "--ray-address needs --backend ray"),
+    (["--teachers", "none", "--record", "--image-interval", "x"], "--image-interval: 'x' is invalid"),
 ])
 def test_cli_bad_input(tmp_path, args, needle):
     proc = _cli("compare", "woods2", "--problems", "5", *args, "--out", str(tmp_path / "out"))
