@@ -20,6 +20,16 @@ def _image_interval(text: str) -> int:
     return value
 
 
+def _interval(args, recording: bool) -> int:
+    """The camera interval of a recording; --image-interval means nothing without --record."""
+    if args.image_interval is None:
+        return DEFAULT_IMAGE_INTERVAL
+    if not recording:
+        raise ConfigError(f"--image-interval {args.image_interval} needs --record: it sets how often a recording "
+                          "keeps a camera frame")
+    return args.image_interval
+
+
 def _add_learning_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("learner and teaching")
     g.add_argument("--xcs", action="append", default=[], metavar="NAME=VALUE",
@@ -81,7 +91,7 @@ def cmd_run(args) -> int:
             print(f"\r  problem {problem}/{args.problems}", end="", file=sys.stderr, flush=True)
 
     result = run(spec, args.out, progress=None if args.quiet else progress, overwrite=args.force,
-                 record=args.record, image_interval=args.image_interval)
+                 record=args.record, image_interval=_interval(args, args.record))
     if not args.quiet:
         print(file=sys.stderr)
     table = to_arrow(result.columns)
@@ -126,7 +136,8 @@ def cmd_compare(args) -> int:
             raise ConfigError(f"--milestones {args.milestones!r}: give exploit problems as integers, "
                               "e.g. 50,100,200") from None
     sweep = Sweep(_spec(args, args.task, problems=args.problems), tuple(args.teachers.split(",")), args.seeds,
-                  grid=parse_grid(args.task, args.grid), record=args.record, image_interval=args.image_interval)
+                  grid=parse_grid(args.task, args.grid), record=args.record,
+                  image_interval=_interval(args, args.record != "none"))
     try:
         text = compare(sweep, Path(args.out), milestones=milestones, workers=args.workers, backend=args.backend,
                        address=args.ray_address, force=args.force, quiet=args.quiet)
@@ -233,7 +244,7 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="replace results already in --out")
     r.add_argument("--quiet", action="store_true", help="no progress line")
     r.add_argument("--record", action="store_true", help="also write run.rrd for the rerun viewer (ics-lab view DIR)")
-    r.add_argument("--image-interval", type=_image_interval, default=DEFAULT_IMAGE_INTERVAL, metavar="K",
+    r.add_argument("--image-interval", type=_image_interval, default=None, metavar="K",
                    help=f"with --record: a camera frame every K steps (default {DEFAULT_IMAGE_INTERVAL}; 0: none)")
     _add_learning_options(r)
     r.set_defaults(func=cmd_run)
@@ -263,7 +274,7 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--record", nargs="?", const="all", default="none", choices=("none", "first", "all"),
                    help="write run.rrd for the rerun viewer: for every run (--record or --record all), or only "
                    "for seed 0 of each teacher and setting (--record first)")
-    c.add_argument("--image-interval", type=_image_interval, default=DEFAULT_IMAGE_INTERVAL, metavar="K",
+    c.add_argument("--image-interval", type=_image_interval, default=None, metavar="K",
                    help=f"with --record: a camera frame every K steps (default {DEFAULT_IMAGE_INTERVAL}; 0: none)")
     c.add_argument("--out", required=True, metavar="DIR", help="output folder (the same folder resumes a sweep)")
     c.add_argument("--force", action="store_true", help="replace another sweep's results in --out")

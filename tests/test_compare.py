@@ -325,6 +325,7 @@ def test_progress_line_names_done_running_left(tmp_path):
     (["--teachers", "none", "--workers", "0"], "--workers 0"),
     (["--teachers", "none", "--ray-address", "auto"], "--ray-address needs --backend ray"),
     (["--teachers", "none", "--record", "--image-interval", "x"], "--image-interval: 'x' is invalid"),
+    (["--teachers", "none", "--image-interval", "5"], "--image-interval 5 needs --record"),
 ])
 def test_cli_bad_input(tmp_path, args, needle):
     proc = _cli("compare", "woods2", "--problems", "5", *args, "--out", str(tmp_path / "out"))

@@ -99,6 +99,7 @@ def cli(*args, cwd=None):
     (["run", "woods2", "--teachings", "-2", "--out", "OUT"], "--teachings -2: give a budget >= 0, or -1"),
     (["run", "woods2", "--record", "--image-interval", "-3", "--out", "OUT"],
      "--image-interval: '-3' is invalid: give a number of steps, or 0 for no camera frames"),
+    (["run", "woods2", "--image-interval", "5", "--out", "OUT"], "--image-interval 5 needs --record"),
 ])
 def test_cli_bad_input_is_a_clear_error(tmp_path, args, needle):
     args = [str(tmp_path / "out") if a == "OUT" else str(tmp_path / "x.npz") if a == "NOFILE" else a for a in args]
