@@ -317,6 +317,7 @@ def test_progress_line_names_done_running_left(tmp_path):
     (["--teachers", "none,noisy:abc"], "noisy:abc"),
     (["--teachers", "noisy:0.2:base=none:x=1"], "noisy has no parameter 'x'; it takes rate, base"),
     (["--teachers", ","], "--teachers is empty"),
+    (["--teachers", "none,oracle,none"], "--teachers names none more than once"),
     (["--teachers", "none", "--seeds", "0"], "--seeds 0"),
     (["--teachers", "none", "--grid", "xcs.N=x"], "--grid xcs.N=x: "),
     (["--teachers", "none", "--grid", "teaching.trigger=sometimes"], "--grid setting teaching.trigger=sometimes"),

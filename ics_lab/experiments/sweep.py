@@ -156,9 +156,14 @@ class Sweep:
     image_interval: int = DEFAULT_IMAGE_INTERVAL
 
     def __post_init__(self) -> None:
-        self.teachers = tuple(dict.fromkeys(t.strip() for t in self.teachers if t.strip()))
-        if not self.teachers:
+        named = [t.strip() for t in self.teachers if t.strip()]
+        if not named:
             raise ConfigError("--teachers is empty: name at least one teacher, e.g. none,oracle")
+        twice = sorted({t for t in named if named.count(t) > 1})
+        if twice:
+            raise ConfigError(f"--teachers names {', '.join(twice)} more than once: name each teacher once "
+                              "(--seeds sets the runs per teacher)")
+        self.teachers = tuple(named)
         if not isinstance(self.seeds, int) or self.seeds < 1:
             raise ConfigError(f"--seeds {self.seeds!r} is invalid: use an integer >= 1")
         if self.record not in RECORD_CHOICES:
