@@ -67,7 +67,7 @@ class Task(abc.ABC):
 
     def layout(self) -> dict[str, list]:
         """Static geometry: ``segments`` (x0, y0, x1, y1), ``circles`` (x, y, r), ``cells`` (x, y, kind),
-        and for the robots ``robot_radius`` and ``ray_reach`` (see ``rays``)."""
+        and for the robots ``robot_radius`` and ``ray_reach`` (needed where ``rays`` gives rays)."""
         return {}
 
     def pose(self, robot: int = 0) -> tuple[float, float, float] | None:

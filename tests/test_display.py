@@ -178,6 +178,17 @@ def test_a_failed_run_keeps_its_recording_with_the_reason(tmp_path, monkeypatch)
     assert not (tmp_path / "run.json").exists()  # the run itself is not complete
 
 
+def test_rays_without_a_reach_are_a_clear_error(tmp_path, monkeypatch):
+    from ics_lab.errors import IcsLabError
+    from ics_lab.plugins import load_task
+
+    task = load_task("wall_follow")
+    layout = task.layout
+    monkeypatch.setattr(task, "layout", lambda self: {k: v for k, v in layout(self).items() if k != "ray_reach"})
+    with pytest.raises(IcsLabError, match="gives IR rays but no layout\\(\\)\\['ray_reach'\\]"):
+        run(ROBOT, tmp_path, record=True)
+
+
 def test_readme_recording_example_runs(tmp_path, robot_recording):
     text = (ROOT / "README.md").read_text()
     block = re.search(r"<!-- example: recording -->\s*```python\n(.*?)```", text, re.S)

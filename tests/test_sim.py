@@ -122,7 +122,7 @@ def test_camera_matches_mujoco_renderer_and_shares_one_gl_context():
     a, b = first.render(), second.render()
     assert not np.array_equal(a, b)
     assert np.array_equal(a, reference(first)) and np.array_equal(b, reference(second))
-    assert first._camera._gl is second._camera._gl is camera._thread.gl_context
+    assert first._camera._gl is second._camera._gl is camera._local.gl
     first.close()
     assert np.array_equal(second.render(), b)  # closing one world's camera leaves the other's
     third = World("square", camera=(64, 48))
@@ -133,6 +133,59 @@ def test_camera_matches_mujoco_renderer_and_shares_one_gl_context():
     assert np.array_equal(third.render(), a)
     with pytest.raises(IcsLabError, match="camera size 800x600 is invalid"):
         camera.OffscreenCamera(third.model, 800, 600)
+
+
+def test_a_camera_belongs_to_its_thread():
+    """Rendering elsewhere is a clear error; closing or dropping it elsewhere hands its
+    render context back to its thread instead of freeing it in another's GL context."""
+    import gc
+    import threading
+
+    main = World("square", camera=(64, 48))
+    main.reset([(0.1, 0.1, 0.7)])
+    before = main.render()
+    made = {}
+
+    def worker():
+        other = World("pillars", camera=(64, 48))
+        other.reset([(0.0, 0.2, -1.0)])
+        made["image"] = other.render()
+        made["world"] = other
+
+    thread = threading.Thread(target=worker)
+    thread.start()
+    thread.join()
+    other = made.pop("world")
+    with pytest.raises(IcsLabError, match="made in another thread"):
+        other.render()
+    gl = other._camera._gl
+    del other
+    gc.collect()
+    assert len(gl.handed_back) == 1  # kept for its own thread, not freed here
+    assert np.array_equal(main.render(), before)  # this thread's camera is intact
+    main.close()
+
+
+def test_ir_rays_with_sites_in_any_order(tmp_path):
+    """Consecutive IR sites give views of the simulation state; sites in another order
+    give copies with the same values."""
+    text = (models_dir() / "diffdrive" / "diffdrive.xml").read_text()
+    line = next(x for x in text.splitlines(keepends=True) if 'name="ir_left45"' in x)
+    last = next(x for x in text.splitlines(keepends=True) if 'name="ir_rear_left"' in x)
+    shuffled = tmp_path / "diffdrive.xml"
+    shuffled.write_text(text.replace(line, "").replace(last, last + line))
+    worlds = [World("square"), World("square", robot_model=shuffled)]
+    assert isinstance(worlds[0]._ir_sites[0], slice) and not isinstance(worlds[1]._ir_sites[0], slice)
+    rays = []
+    for world in worlds:
+        world.reset([(0.2, -0.1, 0.4)])
+        starts, directions, lengths = world.ir_rays()
+        rays.append((starts.copy(), directions.copy(), lengths.copy()))
+        assert np.allclose(np.linalg.norm(directions, axis=1), 1.0)
+    for a, b in zip(*rays):
+        assert np.allclose(a, b, atol=1e-12)
+    starts, _, _ = worlds[0].ir_rays()
+    assert np.shares_memory(starts, worlds[0].data.site_xpos)  # a view: valid until the next step
 
 
 def test_bad_models_and_options(tmp_path):

@@ -21,9 +21,10 @@ class MatchSet:
     """The match set at one step: the learner's population and the rows (slots) of the
     match set's macroclassifiers in it.
 
-    Valid only while ``Recorder.step`` runs: the learner changes the population at its
-    next step, so a recorder copies what it keeps, the moment it gets it (``columns``
-    does; a recorder that keeps many steps gathers straight into its own arrays).
+    Valid only while ``Recorder.step`` runs: the learner changes the population as soon
+    as the step is rewarded, so a recorder copies what it keeps, the moment it gets it
+    (``columns`` does; a recorder that keeps many steps gathers straight into its own
+    arrays).
     Conditions stay as the learner's words: texts are made for many steps at once
     with ``ics_lab.xcs.population.conditions_to_chars``.
     """
@@ -48,8 +49,8 @@ class StepRecord:
     """One robot's step: what it sensed, which rules matched, what it did, who decided.
 
     A record is valid only while ``Recorder.step`` runs: ``rules`` and ``rays`` are views
-    of the learner's and the simulation's state, which the next step changes, so a
-    recorder copies what it keeps when it gets it.
+    of the learner's and the simulation's state, which the step's reward and the next
+    step change, so a recorder copies what it keeps when it gets it.
     """
 
     robot: int
@@ -82,7 +83,7 @@ class Recorder:
         pass
 
     def step(self, record: StepRecord) -> None:
-        pass
+        """One step, just taken and not yet rewarded: copy what you keep (see StepRecord)."""
 
     def end_problem(self, problem: int, mode: str, figures: dict[str, float]) -> None:
         pass

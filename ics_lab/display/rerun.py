@@ -74,20 +74,20 @@ class StepColumns:
             self.ray_start, self.ray_direction = np.empty((capacity, k, 3)), np.empty((capacity, k, 3))
             self.ray_length = np.empty((capacity, k))
         pop = first.rules.population
-        self._allocate_rules(capacity * 64, pop.care.shape[1], pop.params.shape[0])  # pages are touched only when used
+        self._allocate_rules(capacity * 64, pop.care.shape[1])  # pages are touched only when used
         self.n = 0
         self.rows = 0
 
-    def _allocate_rules(self, rows: int, n_words: int, n_params: int) -> None:
+    def _allocate_rules(self, rows: int, n_words: int) -> None:
         self.ints = np.empty((3, rows), dtype=np.int64)  # the population's: id, action, numerosity
         self.care = np.empty((rows, n_words), dtype=np.uint64)
         self.value = np.empty((rows, n_words), dtype=np.uint64)
-        self.params = np.empty((n_params, rows))  # the population's: prediction, error, fitness, ...
+        self.params = np.empty((3, rows))  # the population's first three: prediction, error, fitness
 
     def _grow_rules(self, needed: int) -> None:
         rows = self.rows
         ints, care, value, params = self.ints, self.care, self.value, self.params
-        self._allocate_rules(max(needed, 2 * ints.shape[1]), care.shape[1], params.shape[0])
+        self._allocate_rules(max(needed, 2 * ints.shape[1]), care.shape[1])
         self.ints[:, :rows], self.params[:, :rows] = ints[:, :rows], params[:, :rows]
         self.care[:rows], self.value[:rows] = care[:rows], value[:rows]
 
@@ -119,7 +119,7 @@ class StepColumns:
         if end > self.ints.shape[1]:
             self._grow_rules(end)
         self.ints[:, start:end] = pop.ints.take(rows, axis=1)
-        self.params[:, start:end] = pop.params.take(rows, axis=1)
+        self.params[:, start:end] = pop.params[:3].take(rows, axis=1)  # not the action set size
         pop.care.take(rows, axis=0, out=self.care[start:end], mode="clip")
         pop.value.take(rows, axis=0, out=self.value[start:end], mode="clip")
         self.rows = self.row_end[i] = end
@@ -179,7 +179,8 @@ class RerunRecorder(Recorder):
         self._images: list[tuple] = []
         self._image_bytes = 0
         self._last_step = 0
-        self._ray_reach = 1.0
+        self._ray_reach = None
+        self._task_name = ""
 
     @property
     def tmp_path(self) -> Path:
@@ -191,7 +192,8 @@ class RerunRecorder(Recorder):
         rr, rec = self.rr, self.rec
         rec.send_blueprint(self._blueprint(task))
         layout = task.layout() if hasattr(task, "layout") else {}
-        self._ray_reach = float(layout.get("ray_reach", 1.0))  # rays are coloured by length / reach
+        self._task_name = spec.task
+        self._ray_reach = layout.get("ray_reach")  # rays are coloured by length / reach
         if layout.get("segments"):
             strips = [[(x0, y0, 0.0), (x1, y1, 0.0)] for x0, y0, x1, y1 in layout["segments"]]
             rec.log("world/walls", rr.LineStrips3D(strips, colors=(217, 140, 77)), static=True)
@@ -246,6 +248,9 @@ class RerunRecorder(Recorder):
     def step(self, record: StepRecord) -> None:
         columns = self._columns.get(record.robot)
         if columns is None:
+            if record.rays is not None and not self._ray_reach:
+                raise IcsLabError(f"task {self._task_name!r} gives IR rays but no layout()['ray_reach']: give the "
+                                  "length of a ray that sees nothing (rays are (starts, directions, lengths))")
             columns = self._columns[record.robot] = StepColumns(record, FLUSH_STEPS)
         columns.add(record)
         if record.image is not None:
@@ -324,10 +329,10 @@ class RerunRecorder(Recorder):
         if c.ray_start is not None:
             per_step = c.ray_start.shape[1]
             starts = c.ray_start[:n].reshape(-1, 3)
-            lengths = c.ray_length[:n].ravel()
-            vectors = c.ray_direction[:n].reshape(-1, 3) * lengths[:, None]
+            ray_lengths = c.ray_length[:n].ravel()
+            vectors = c.ray_direction[:n].reshape(-1, 3) * ray_lengths[:, None]
             ends = starts + vectors
-            fraction = np.clip(lengths / self._ray_reach, 0.0, 1.0)
+            fraction = np.clip(ray_lengths / self._ray_reach, 0.0, 1.0)
             colours = np.column_stack([255 * (1 - fraction), 200 * fraction,
                                        np.full(len(fraction), 60)]).astype(np.uint8)
             rec.send_columns(f"world/ir/{p}", indexes=index, columns=rr.Arrows3D.columns(

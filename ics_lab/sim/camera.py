@@ -6,7 +6,12 @@ first time a context draws (its shaders are compiled then); a run that builds a 
 world, as every run of a sweep does, would pay it again with a context of its own.
 With the shared context a new world's camera is ready in a few milliseconds. Each
 camera keeps its own MuJoCo render context (the model's textures and the offscreen
-framebuffer) inside the shared one, and frees it on ``close``.
+framebuffer) inside the shared one.
+
+A camera belongs to the thread that made it: it renders there only (elsewhere its
+context cannot be made current). Closed or collected in another thread, its render
+context is handed back to its own thread, which frees it the next time it renders or
+makes a camera (freeing it elsewhere would delete another context's framebuffer).
 """
 
 from __future__ import annotations
@@ -19,20 +24,35 @@ import numpy as np
 
 from ics_lab.errors import IcsLabError
 
-MAX_SIZE = (640, 480)  # the largest image a camera renders (MuJoCo's default offscreen framebuffer)
+SURFACE = (640, 480)  # the thread context's default surface (images are drawn in each camera's framebuffer)
 
-_thread = threading.local()
+_local = threading.local()
+_model_lock = threading.Lock()  # a camera changes its model's framebuffer size for a moment
 
 
-def _gl_context():
-    """This thread's OpenGL context, made current."""
-    context = getattr(_thread, "gl_context", None)
-    if context is None:
+class _ThreadGL:
+    """A thread's OpenGL context, and the render contexts other threads handed back to it."""
+
+    def __init__(self) -> None:
         from mujoco.gl_context import GLContext  # the backend MUJOCO_GL names
 
-        context = _thread.gl_context = GLContext(*MAX_SIZE)
-    context.make_current()
-    return context
+        self.context = GLContext(*SURFACE)
+        self.thread = threading.get_ident()
+        self.handed_back: list[mujoco.MjrContext] = []
+
+    def make_current(self) -> None:
+        self.context.make_current()
+        while self.handed_back:
+            self.handed_back.pop().free()
+
+
+def _thread_gl() -> _ThreadGL:
+    """This thread's OpenGL context, made current."""
+    gl = getattr(_local, "gl", None)
+    if gl is None:
+        gl = _local.gl = _ThreadGL()
+    gl.make_current()
+    return gl
 
 
 class OffscreenCamera:
@@ -45,16 +65,18 @@ class OffscreenCamera:
             raise IcsLabError(f"camera size {width}x{height} is invalid: give at most the model's offscreen "
                               f"framebuffer, {buffer[0]}x{buffer[1]}")
         self.model, self.width, self.height = model, width, height
-        self._gl = _gl_context()
+        self._context = None
+        self._gl = _thread_gl()
         # The offscreen framebuffer is made the image's size (the pixels are the same; a
         # smaller multisampled buffer is quicker to resolve and pollutes the caches less)
         # and no text is drawn (the smallest font is the quickest to set up).
         global_ = model.vis.global_
-        try:
-            global_.offwidth, global_.offheight = width, height
-            self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_50)
-        finally:
-            global_.offwidth, global_.offheight = buffer
+        with _model_lock:
+            try:
+                global_.offwidth, global_.offheight = width, height
+                self._context = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_50)
+            finally:
+                global_.offwidth, global_.offheight = buffer
         self._scene = mujoco.MjvScene(model, maxgeom=1000 + 2 * model.ngeom)
         self._scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
         self._option = mujoco.MjvOption()
@@ -66,6 +88,9 @@ class OffscreenCamera:
     def render(self, data: mujoco.MjData, camera: str) -> np.ndarray:
         if self._context is None:
             raise IcsLabError("this camera was closed")
+        if threading.get_ident() != self._gl.thread:
+            raise IcsLabError("this camera was made in another thread: render in the thread that made it, "
+                              "or make a world per thread")
         camera_id = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_CAMERA, camera)
         if camera_id < 0:
             raise IcsLabError(f"the model has no camera named {camera!r}")
@@ -80,16 +105,17 @@ class OffscreenCamera:
         return pixels[::-1].copy()  # OpenGL's rows run bottom to top
 
     def close(self) -> None:
-        if self._context is not None:
+        context, self._context = self._context, None
+        if context is None:
+            return
+        if threading.get_ident() == self._gl.thread:
             self._gl.make_current()
-            self._context.free()
-            self._context = None
+            context.free()
+        else:
+            self._gl.handed_back.append(context)  # freed by its own thread, in its own GL context
 
     def __del__(self) -> None:
-        # Only in the thread that made the context (elsewhere it cannot be made current), and
-        # not once the interpreter is shutting down and the display may be gone.
-        if getattr(self, "_context", None) is not None and getattr(_thread, "gl_context", None) is self._gl:
-            try:
-                self.close()
-            except Exception:  # noqa: BLE001
-                pass
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001  (at interpreter exit the display may be gone already)
+            pass
