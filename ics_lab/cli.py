@@ -78,10 +78,22 @@ def _task_spec(args, task: str):
     return RunSpec(task=task, task_options=task_options(task, args.option))
 
 
+def _realtime(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is invalid: give a speed factor > 0 (1: real time, 0.5: half "
+                                         "speed, 4: four times faster)")
+    return value
+
+
 def cmd_run(args) -> int:
     from ics_lab.experiments.results import to_arrow
-    from ics_lab.experiments.run import run
+    from ics_lab.experiments.run import population_files, run
     from ics_lab.experiments.summary import format_final, format_summary, milestones_for, summarize
+    from ics_lab.plugins import load_task
 
     spec = _spec(args, args.task, args.teacher, args.seed, args.problems)
     step = max(args.problems // 10, 1)
@@ -90,23 +102,32 @@ def cmd_run(args) -> int:
         if problem % step == 0 or problem == args.problems:
             print(f"\r  problem {problem}/{args.problems}", end="", file=sys.stderr, flush=True)
 
+    def announce(url: str) -> None:
+        print(f"streaming live to {url}" + (f" (point a viewer at it: rerun --connect {url})"
+                                            if args.live.startswith("serve") else ""), file=sys.stderr, flush=True)
+
     result = run(spec, args.out, progress=None if args.quiet else progress, overwrite=args.force,
-                 record=args.record, image_interval=_interval(args, args.record))
+                 record=args.record, image_interval=_interval(args, args.record or args.live is not None),
+                 live=args.live, realtime=args.realtime, announce=announce)
     if not args.quiet:
         print(file=sys.stderr)
     table = to_arrow(result.columns)
+    task_cls = load_task(args.task)
     metrics = result.task_metrics
-    print(format_summary(summarize(table, metrics=metrics, milestones=milestones_for(args.problems))), end="")
+    print(format_summary(summarize(table, metrics=metrics, milestones=milestones_for(args.problems),
+                                   group_by=task_cls.group_by)), end="")
     print(format_final(table, metric=metrics[0]), end="")
-    from ics_lab.plugins import load_task
-
-    baselines = load_task(args.task).baselines
-    if baselines:
-        _print_evaluation(_task_spec(args, args.task), list(baselines) + [f"{args.out}/population.npz"], 5, 2024,
+    if task_cls.baselines:
+        _print_evaluation(_task_spec(args, args.task), list(task_cls.baselines) + [args.out], 5, 2024,
                           title="greedy episodes beside the baselines")
-    print(f"{spec.run_id}: {args.problems} problems in {result.seconds:.1f} s; "
-          f"{result.xcs.pop.macro_size} rules ({result.xcs.pop.micro_size} micro); wrote {args.out}/results.parquet, "
-          f"results.csv, population.npz, run.json{', run.rrd (ics-lab view ' + args.out + ')' if args.record else ''}")
+    if result.pacer is not None:
+        print(result.pacer.summary())
+    files = population_files(result.robots)
+    rules = ", ".join(f"{name} {x.pop.macro_size} rules ({x.pop.micro_size} micro)"
+                      for name, x in zip(result.robots, result.learners))
+    print(f"{spec.run_id}: {args.problems} problems in {result.seconds:.1f} s; {rules}; wrote "
+          f"{args.out}/results.parquet, results.csv, {', '.join(files)}, run.json"
+          f"{', run.rrd (ics-lab view ' + args.out + ')' if args.record else ''}")
     return 0
 
 
@@ -164,20 +185,24 @@ def _print_evaluation(spec, policies: list[str], episodes: int, seed: int, title
     from ics_lab.experiments.evaluate import evaluate
 
     results = {policy: evaluate(spec, policy, episodes=episodes, seed=seed) for policy in policies}
-    names = list(next(iter(results.values())))
+    several = len(next(iter(results.values()))) > 1
+    rows = {f"{policy} {robot}" if several else policy: figures
+            for policy, per_robot in results.items() for robot, figures in per_robot.items()}
+    names = list(next(iter(rows.values())))
     if title:
         print(f"{title} ({episodes} episodes each)")
-    width = max(12, max(len(p) for p in policies) + 2)
+    width = max(12, max(len(p) for p in rows) + 2)
     column = max(12, max(len(n) for n in names) + 2)
     print(f"{'policy':<{width}}" + "".join(f"{name:>{column}}" for name in names))
-    for policy, figures in results.items():
-        print(f"{policy:<{width}}" + "".join(f"{figures[k]:>{column}.3f}" for k in names))
+    for label, figures in rows.items():
+        print(f"{label:<{width}}" + "".join(f"{figures[k]:>{column}.3f}" for k in names))
 
 
 def cmd_agree(args) -> int:
     from ics_lab.experiments.evaluate import compare_populations
 
-    n_states, matrix = compare_populations(_task_spec(args, args.task), args.populations, episodes=args.episodes)
+    n_states, matrix = compare_populations(_task_spec(args, args.task), args.populations, episodes=args.episodes,
+                                           robot=args.robot)
     print(f"agreement of greedy actions on {n_states} sampled sensor states")
     width = max(len(p) for p in args.populations) + 2
     print(f"{'':<{width + 4}}" + "".join(f"{'#' + str(i + 1):>7}" for i in range(len(args.populations))))
@@ -223,7 +248,7 @@ def cmd_population(args) -> int:
 
     if args.limit < 0:
         raise ConfigError(f"--limit {args.limit}: use a number >= 0, or --all")
-    print(load_population(args.file).population.format(limit=None if args.all else args.limit))
+    print(load_population(args.file, args.robot).population.format(limit=None if args.all else args.limit))
     return 0
 
 
@@ -235,9 +260,12 @@ def parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="one run of a task with a teacher", description=
                        "Run TASK for N explore+exploit problem pairs and write results.parquet/.csv, "
-                       "population.npz and run.json into --out.")
+                       "population.npz (one population-ROBOT.npz per robot in a task of several) and run.json "
+                       "into --out.")
     r.add_argument("task", metavar="TASK", help="a task name (ics-lab tasks lists them)")
-    r.add_argument("--teacher", default="none", help="teacher spec: none, oracle, noisy:0.2, ... (default none)")
+    r.add_argument("--teacher", default="none", help="teacher spec: none, oracle, noisy:0.2, ... (default none); "
+                   "with several robots one for all, one per robot in order (wall_follower,none or "
+                   "wall_follower+none), or by name (robot1=none+robot0=wall_follower)")
     r.add_argument("--seed", type=int, default=0, help="random seed (default 0): same seed, same results")
     r.add_argument("--problems", type=int, default=1000, help="explore+exploit problem pairs (default 1000)")
     r.add_argument("--out", required=True, metavar="DIR", help="output folder")
@@ -245,7 +273,16 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress line")
     r.add_argument("--record", action="store_true", help="also write run.rrd for the rerun viewer (ics-lab view DIR)")
     r.add_argument("--image-interval", type=_image_interval, default=None, metavar="K",
-                   help=f"with --record: a camera frame every K steps (default {DEFAULT_IMAGE_INTERVAL}; 0: none)")
+                   help=f"with --record or --live: a camera frame every K steps (default {DEFAULT_IMAGE_INTERVAL}; "
+                   "0: none)")
+    r.add_argument("--live", nargs="?", const="serve", default=None, metavar="WHERE",
+                   help="stream the recording live to a rerun viewer on this machine, each step within 0.1 s: "
+                   "--live (or serve, serve:PORT) serves it on 127.0.0.1 and prints the URL to connect a viewer "
+                   "to; --live rerun+http://127.0.0.1:PORT/proxy sends it to a viewer already listening there "
+                   "(rerun --bind 127.0.0.1 --port PORT); with --record, the file is written too")
+    r.add_argument("--realtime", nargs="?", const=1.0, default=None, type=_realtime, metavar="FACTOR",
+                   help="pace the run to the wall clock: FACTOR simulated seconds per second (default 1: real "
+                   "time; 0.5 slower, 4 faster); prints how far the loop lagged behind")
     _add_learning_options(r)
     r.set_defaults(func=cmd_run)
 
@@ -256,7 +293,9 @@ def parser() -> argparse.ArgumentParser:
                        "pairwise Mann-Whitney U tests with effect sizes, and PNG plots. Run the same command "
                        "again with the same --out to resume: finished runs are kept.")
     c.add_argument("task", metavar="TASK", help="a task name (ics-lab tasks lists them)")
-    c.add_argument("--teachers", required=True, help="comma-separated teacher specs, e.g. none,oracle,noisy:0.2")
+    c.add_argument("--teachers", required=True, help="comma-separated teacher specs, e.g. none,oracle,noisy:0.2; "
+                   "for a task of several robots, one spec teaches them all, and per-robot teachers are joined "
+                   "by + (wall_follower+none)")
     c.add_argument("--seeds", type=int, default=5, help="runs per teacher and setting: seeds 0..N-1 (default 5)")
     c.add_argument("--problems", type=int, default=1000, help="explore+exploit problem pairs per run (default 1000)")
     c.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2",
@@ -313,6 +352,8 @@ def parser() -> argparse.ArgumentParser:
     ag.add_argument("populations", nargs="+", metavar="POPULATION", help="population.npz files or run folders")
     ag.add_argument("--episodes", type=int, default=4, help="episodes of sampling (default 4)")
     ag.add_argument("--option", action="append", default=[], metavar="NAME=VALUE", help="a task option")
+    ag.add_argument("--robot", default=None, metavar="NAME",
+                    help="in a task of several robots, the robot whose populations and states are compared")
     ag.set_defaults(func=cmd_agree)
 
     vw = sub.add_parser("view", help="open a run's recording in the rerun viewer",
@@ -328,9 +369,10 @@ def parser() -> argparse.ArgumentParser:
                         description="List teachers and their parameters.")
     te.set_defaults(func=cmd_teachers)
     pop = sub.add_parser("population", help="print a saved population", description="Print a population.npz.")
-    pop.add_argument("file", metavar="FILE", help="a population.npz written by a run")
+    pop.add_argument("file", metavar="FILE", help="a population .npz written by a run, or a run folder")
     pop.add_argument("--limit", type=int, default=40, help="rows to show (default 40)")
     pop.add_argument("--all", action="store_true", help="show every rule")
+    pop.add_argument("--robot", default=None, metavar="NAME", help="the robot's population, in a run of several")
     pop.set_defaults(func=cmd_population)
     return p
 

@@ -71,11 +71,57 @@ class TeacherSpec:
     name: str
     params: dict[str, Any]
 
-    def build(self, task: Task, rng: np.random.Generator) -> Teacher:
+    def build(self, task: Task, rng: np.random.Generator, robot: int = 0) -> Teacher:
         cls = teachers()[self.name]
-        teacher = cls(task, rng, **self.params)
+        teacher = cls(task, rng, robot=robot, **self.params)
         teacher.spec = self.text
         return teacher
+
+
+ROBOT_SEPARATORS = "+,"  # between the teachers of a run's robots (compare's --teachers: + only)
+
+
+def parse_teachers(text: str, robots: list[str]) -> list[TeacherSpec]:
+    """One teacher spec per robot, from a run's ``--teacher`` text.
+
+    ``wall_follower`` teaches every robot; ``wall_follower+none`` (or with commas) gives
+    the robots their teachers in order; ``robot1=none+robot0=oracle`` names them (robots
+    not named get ``none``). Errors name the text and the robots.
+    """
+    text = text.strip()
+    parts = [p.strip() for p in text.replace(",", "+").split("+")]
+    if not all(parts):
+        raise ConfigError(f"--teacher {text!r} has an empty part: give one teacher spec per robot, "
+                          f"joined by + (robots: {', '.join(robots)})")
+    named = {}
+    for part in parts:
+        head = part.split(":", 1)[0]
+        if "=" in head:
+            robot, spec = part.split("=", 1)
+            robot = robot.strip()
+            if robot not in robots:
+                raise UnknownNameError(f"--teacher {text!r}: no robot named {robot!r}; "
+                                       f"this task's robots are {', '.join(robots)}")
+            if robot in named:
+                raise ConfigError(f"--teacher {text!r} names {robot} twice: give each robot one teacher")
+            named[robot] = spec.strip()
+    if named:
+        if len(named) != len(parts):
+            raise ConfigError(f"--teacher {text!r}: name every robot (robot0=oracle+robot1=none) or none of them")
+        return [parse_teacher(named.get(robot, "none")) for robot in robots]
+    if len(parts) == 1:
+        return [parse_teacher(parts[0])] * len(robots)
+    if len(parts) != len(robots):
+        raise ConfigError(f"--teacher {text!r} gives {len(parts)} teachers for {len(robots)} robots "
+                          f"({', '.join(robots)}): give one, or one per robot")
+    return [parse_teacher(part) for part in parts]
+
+
+def teachers_text(specs: list[TeacherSpec]) -> str:
+    """The canonical text of a run's teachers: one spec when every robot has the same, else
+    each robot's in order, joined by +."""
+    texts = [spec.text for spec in specs]
+    return texts[0] if len(set(texts)) == 1 else "+".join(texts)
 
 
 def parse_teacher(text: str) -> TeacherSpec:

@@ -1,64 +1,148 @@
-"""The task contract: a dm_env-style environment whose observations and actions are per robot.
+"""The task contract: a ``dm_env.Environment`` with one observation, action and reward per robot.
 
-A task file in ``tasks/`` subclasses ``Task`` and is found by its ``name``.
-``reset()`` and ``step(actions)`` return ``dm_env.TimeStep``s whose observation
-is a tuple with one ``Observation`` per robot and whose reward is a tuple with
-one reward per robot. A problem that ends because its goal was reached has
-discount 0; one cut at the step limit ends with discount 1 (truncation), as in
-dm_env.
+A task file in ``tasks/`` subclasses ``Task`` and is found by its ``name``. Its
+robots are described by ``robots`` (one ``Robot`` each: name, condition bit names,
+action names, and optionally team and role); robots may differ.
+
+- ``observation_spec()``: a tuple with one dict of array specs per robot. Every
+  robot's observation has ``bits`` (its condition bits, uint8 0/1) and the raw
+  readings they came from (``ir``, ``camera``, ``position``, ...).
+- ``action_spec()``: a tuple with one ``DiscreteArray`` per robot.
+- ``reward_spec()``: one float per robot, shape ``(n_robots,)``; ``discount_spec()``:
+  a scalar in [0, 1], shared (a problem ends for every robot at once).
+- ``reset()`` gives a FIRST TimeStep (no reward, no discount); ``step(actions)`` MID
+  steps and a LAST one. A problem that ends because its goal was reached has
+  discount 0; one cut at its step limit ends with discount 1 (truncation: the last
+  state still has a value, so a learner may bootstrap from it). ``step()`` on a fresh
+  task, or after a LAST step, starts a new problem, as dm_env asks.
+
+Subclasses implement ``_reset() -> observations`` and ``_step(actions) ->
+(observations, rewards, end)`` with ``end`` None (the problem goes on), ``"goal"``
+or ``"limit"``; the base class makes the TimeSteps and checks the actions.
 """
 
 from __future__ import annotations
 
 import abc
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Sequence
 
 import dm_env
 import numpy as np
+from dm_env import specs
 
+from ics_lab.errors import InputError
 from ics_lab.options import OptionSpec
+
+GOAL, LIMIT = "goal", "limit"  # the two ways a problem ends
 
 
 @dataclass(frozen=True)
-class Observation:
-    """What one robot senses: its condition bits, and the raw readings they came from."""
+class Robot:
+    """One robot of a task: its name (entity paths, table rows), what it senses and what it can do."""
 
-    bits: np.ndarray
-    readings: Any = None
+    name: str
+    bit_names: tuple[str, ...]
+    action_names: tuple[str, ...]
+    team: str = ""
+    role: str = ""
+
+    @property
+    def n_bits(self) -> int:
+        return len(self.bit_names)
+
+    @property
+    def n_actions(self) -> int:
+        return len(self.action_names)
 
 
-class Task(abc.ABC):
+class Task(dm_env.Environment):
     """Base of every task; see the module docstring for the contract."""
 
     name: ClassVar[str]
     summary: ClassVar[str] = ""
     default_teacher: ClassVar[str] = "none"  # the scripted teacher that noisy/sparse variants wrap
     options: ClassVar[dict[str, OptionSpec]] = {}
-    n_robots: int = 1
-    n_actions: int
-    action_names: tuple[str, ...]
-    bit_names: tuple[str, ...]
-    max_steps: int
     xcs_defaults: ClassVar[dict[str, Any]] = {}  # XCS parameters suited to the task
     summary_metrics: ClassVar[tuple[str, ...]] = ("steps", "system_error")  # the first is the main one
     lower_is_better: ClassVar[frozenset[str]] = frozenset({"steps", "system_error", "collisions"})
     baselines: ClassVar[tuple[str, ...]] = ()  # policies `ics-lab run` evaluates beside the learner
+    # The column of the results table that summaries of a multi-robot run are split by:
+    # "robot" (each robot on its own), "role" or "team" (robots of one role pooled).
+    group_by: ClassVar[str] = "robot"
+    robots: tuple[Robot, ...]
+    max_steps: int
+    control_dt: float = 1.0  # seconds of task time per step (the recorder's sim_time, --realtime's pace)
+
+    _running = False  # a problem is in progress (reset() was called and no LAST came yet)
+
+    # -- what subclasses implement ------------------------------------------------------
 
     @abc.abstractmethod
+    def _reset(self) -> tuple[dict[str, np.ndarray], ...]:
+        """Start a new problem; one observation per robot."""
+
+    @abc.abstractmethod
+    def _step(self, actions: tuple[int, ...]) -> tuple[tuple[dict[str, np.ndarray], ...], Sequence[float], str | None]:
+        """Apply one (checked) action per robot: (observations, rewards, end), end None, GOAL or LIMIT."""
+
+    @abc.abstractmethod
+    def observation_spec(self) -> tuple[dict[str, specs.Array], ...]:
+        """One dict of array specs per robot, ``bits`` among them."""
+
+    # -- dm_env ---------------------------------------------------------------------------
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.robots)
+
     def reset(self) -> dm_env.TimeStep:
-        """Start a new problem."""
+        observations = self._reset()
+        self._running = True
+        return dm_env.TimeStep(dm_env.StepType.FIRST, None, None, observations)
 
-    @abc.abstractmethod
-    def step(self, actions: tuple[int, ...]) -> dm_env.TimeStep:
-        """Apply one action per robot."""
+    def step(self, actions: Sequence[int]) -> dm_env.TimeStep:
+        if not self._running:
+            return self.reset()
+        observations, rewards, end = self._step(self._check(actions))
+        reward = np.array(rewards, dtype=np.float64)
+        if end is None:
+            return dm_env.TimeStep(dm_env.StepType.MID, reward, 1.0, observations)
+        self._running = False
+        return dm_env.TimeStep(dm_env.StepType.LAST, reward, 0.0 if end == GOAL else 1.0, observations)
+
+    def _check(self, actions: Sequence[int]) -> tuple[int, ...]:
+        robots = self.robots
+        if len(actions) != len(robots):
+            raise InputError(f"task {self.name!r}: {len(actions)} actions for {len(robots)} robots; "
+                             "give one action per robot")
+        for action, robot in zip(actions, robots):
+            if not (isinstance(action, (int, np.integer)) and 0 <= action < len(robot.action_names)):
+                raise InputError(f"task {self.name!r}: action {action!r} of {robot.name} is out of range; "
+                                 f"use an integer in 0..{len(robot.action_names) - 1}")
+        return tuple(actions)
+
+    def action_spec(self) -> tuple[specs.DiscreteArray, ...]:
+        return tuple(specs.DiscreteArray(r.n_actions, name=f"{r.name}/action") for r in self.robots)
+
+    def reward_spec(self) -> specs.Array:
+        return specs.Array((self.n_robots,), np.float64, name="reward")
+
+    def discount_spec(self) -> specs.BoundedArray:
+        return specs.BoundedArray((), np.float64, 0.0, 1.0, name="discount")
+
+    def bits_spec(self, robot: int) -> specs.BoundedArray:
+        """The spec of a robot's condition bits (for ``observation_spec``)."""
+        return specs.BoundedArray((self.robots[robot].n_bits,), np.uint8, 0, 1, name=f"{self.robots[robot].name}/bits")
+
+    # -- for teachers, metrics and the results table --------------------------------------
 
     def world(self, robot: int = 0) -> Any:
         """What a teacher that sees the world may look at (None if the task offers nothing)."""
         return None
 
-    def problem_metrics(self) -> dict[str, float]:
-        """Task-specific figures of the problem just ended (one row of the results table)."""
+    def problem_metrics(self, robot: int = 0) -> dict[str, float]:
+        """Task-specific figures of the problem just ended, for one robot (its row of the results table)."""
         return {}
 
     # -- for the display (the recorder only reads these) --------------------------------
@@ -84,9 +168,8 @@ class Task(abc.ABC):
         return None
 
     def alarm(self, robot: int = 0) -> str | None:
-        """A proximity alarm (the seed's joystick vibration), or None."""
+        """A proximity alarm (the seed's joystick vibration) in the current state, or None."""
         return None
 
-    @property
-    def n_bits(self) -> int:
-        return len(self.bit_names)
+    def close(self) -> None:
+        """Release what the task holds (a renderer, a device)."""

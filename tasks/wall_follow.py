@@ -2,7 +2,10 @@
 
 The robot starts at one of the arena's start poses (chosen at random) with a wall
 on the chosen ``side``, and should keep that wall inside a distance band while
-moving forward. Control runs at 10 Hz.
+moving forward. Control runs at 10 Hz. With ``robots=N`` (N > 1) N robots share the
+arena, each at its own start pose, each learning on its own: they see each other
+with their IR sensors (a robot in the way reads like a wall), and touches between
+robots are counted.
 
 - Actions: forward, veer left, veer right, spin left, spin right (wheel speeds below).
 - Observation: the encoder's bits (IR levels, optionally camera thirds) and the raw
@@ -13,21 +16,25 @@ moving forward. Control runs at 10 Hz.
   (discount 1 at the cut).
 - Metrics per episode: ``in_band`` (fraction of steps in the band), ``along_wall``
   (metres driven while in the band), ``collisions`` (touches of a wall), and
-  ``perimeter`` (share of the walls' length the robot followed within 10 cm).
+  ``perimeter`` (share of the walls' length the robot followed within 10 cm),
+  ``robot_contacts`` (touches of another robot; 0 with one robot). Every figure is
+  per robot.
+- Observation per robot: ``bits``, ``ir`` (the 8 ranges in metres) and, with the
+  ir+camera encoder, ``camera`` (its image).
 """
 
 from __future__ import annotations
 
 import math
 
-import dm_env
 import numpy as np
+from dm_env import specs
 
 from ics_lab.errors import ConfigError
 from ics_lab.options import OptionSpec
 from ics_lab.sim.world import BODY_RADIUS, IR_NAMES, IR_RANGE, World
 from ics_lab.sensing import make_encoder
-from ics_lab.task import Observation, Task
+from ics_lab.task import LIMIT, Robot, Task
 
 SPEED = 6.0  # rad/s, just under the 6.4 rad/s limit
 ACTIONS = {  # name: (left, right) wheel speed
@@ -39,6 +46,7 @@ ACTIONS = {  # name: (left, right) wheel speed
 }
 IN_BAND_REWARD = 100.0
 CELL = 0.05  # m, perimeter bins
+TOUCH = 0.003  # m: a body this near a wall or another robot touches it
 
 
 def _floats(text: str, what: str) -> tuple[float, ...]:
@@ -65,19 +73,19 @@ class WallFollow(Task):
         "episode_steps": OptionSpec(int, 300, "control steps per episode (10 Hz)"),
         "camera": OptionSpec(str, "64x48", "camera image size WIDTHxHEIGHT, used by ir+camera"),
         "noise": OptionSpec(float, 0.05, "wheel speed noise, as a fraction of the command"),
+        "robots": OptionSpec(int, 1, "robots in the arena, each with its own learner and teacher "
+                             "(at most the arena's start poses)"),
     }
     xcs_defaults = {"N": 2000, "beta": 0.2, "gamma": 0.7, "theta_GA": 25, "epsilon_0": 3.0, "chi": 0.8,
                     "mu": 0.04, "P_hash": 0.33, "p_explr": 0.3, "doActionSetSubsumption": False}
     summary_metrics = ("in_band", "perimeter", "collisions", "system_error")
     baselines = ("random", "wall_follower")
-    n_actions = len(ACTIONS)
-    action_names = tuple(ACTIONS)
     reward_scale = IN_BAND_REWARD / (1 - 0.7)  # the most a state can be worth, at the default gamma 0.7
 
     def __init__(self, rng: np.random.Generator, arena: str = "square", side: str = "right",
                  band: str = "0.015,0.06", encoder: str = "ir", thresholds: str = "0.02,0.04,0.06,0.09",
                  episode_steps: int = 300, camera: str = "64x48", noise: float = 0.05,
-                 ir_sensors: str = "left,left45,front_left,front_right,right45,right") -> None:
+                 ir_sensors: str = "left,left45,front_left,front_right,right45,right", robots: int = 1) -> None:
         if side not in ("right", "left"):
             raise ConfigError(f"side={side!r} is invalid: use right or left")
         values = _floats(band, "band")
@@ -106,8 +114,16 @@ class WallFollow(Task):
         self.band = (low, high)
         self.max_steps = int(episode_steps)
         self.noise = float(noise)
-        self.sim = World(arena, camera=size)
-        self.bit_names = self.encoder.names
+        if not isinstance(robots, int) or robots < 1:
+            raise ConfigError(f"robots={robots!r} is invalid: use an integer >= 1")
+        self.sim = World(arena, n_robots=robots, camera=size)
+        if robots > len(self.sim.starts):
+            raise ConfigError(f"robots={robots}: arena {self.sim.arena_name!r} has {len(self.sim.starts)} start "
+                              f"poses, one per robot; use at most {len(self.sim.starts)} robots or another arena")
+        self.control_dt = self.sim.control_dt
+        self.robots = tuple(Robot(f"robot{i}", self.encoder.names, tuple(ACTIONS)) for i in range(robots))
+        self._wheels = np.array(list(ACTIONS.values()))  # (left, right) per action id
+        self._camera_size = size
         self._side_ir = IR_NAMES.index("ir_right" if side == "right" else "ir_left")
         cells = self._perimeter_cells()
         self._cx = np.array([c[0] for c in cells])
@@ -132,51 +148,76 @@ class WallFollow(Task):
         return cells
 
     def _reset_metrics(self) -> None:
+        n = self.n_robots
         self.steps = 0
-        self._in_band = 0
-        self._along = 0.0
-        self._collisions = 0
-        self._touching = False
-        self._visited = np.zeros(len(self._cx), dtype=bool)
+        self._in_band = np.zeros(n, dtype=np.int64)
+        self._along = np.zeros(n)
+        self._collisions = np.zeros(n, dtype=np.int64)
+        self._touching = np.zeros(n, dtype=bool)
+        self._contacts = np.zeros(n, dtype=np.int64)
+        self._in_contact = np.zeros(n, dtype=bool)
+        self._visited = np.zeros((n, len(self._cx)), dtype=bool)
 
-    # -- dm_env-style interface ----------------------------------------------------
+    # -- dm_env interface ------------------------------------------------------------
 
-    def _observe(self) -> tuple[Observation, ...]:
-        ir = self._ir = self.sim.ir()
-        image = self._image = self.sim.render() if self.encoder.needs_camera else None
-        return (Observation(self.encoder.encode(ir, image), ir),)
+    def observation_spec(self) -> tuple[dict[str, specs.Array], ...]:
+        out = []
+        for i, robot in enumerate(self.robots):
+            spec = {"bits": self.bits_spec(i),
+                    "ir": specs.BoundedArray((len(IR_NAMES),), np.float64, 0.0, IR_RANGE, name=f"{robot.name}/ir")}
+            if self.encoder.needs_camera:
+                width, height = self._camera_size
+                spec["camera"] = specs.Array((height, width, 3), np.uint8, name=f"{robot.name}/camera")
+            out.append(spec)
+        return tuple(out)
 
-    def reset(self) -> dm_env.TimeStep:
-        x, y, yaw = self.sim.starts[int(self.rng.integers(len(self.sim.starts)))]
-        if self.side == "left":
-            yaw += math.pi
-        self.sim.reset([(x, y, yaw)])
+    def _observe(self) -> tuple[dict[str, np.ndarray], ...]:
+        sim, encoder = self.sim, self.encoder
+        self._ir = [sim.ir(i) for i in range(self.n_robots)]
+        self._image = [sim.render(i) for i in range(self.n_robots)] if encoder.needs_camera else None
+        if self._image is None:
+            return tuple({"bits": encoder.encode(ir), "ir": ir} for ir in self._ir)
+        return tuple({"bits": encoder.encode(ir, image), "ir": ir, "camera": image}
+                     for ir, image in zip(self._ir, self._image))
+
+    def _reset(self):
+        starts = self.sim.starts
+        if self.n_robots == 1:
+            chosen = [int(self.rng.integers(len(starts)))]
+        else:
+            chosen = self.rng.choice(len(starts), size=self.n_robots, replace=False).tolist()
+        turn = math.pi if self.side == "left" else 0.0
+        self.sim.reset([(starts[k][0], starts[k][1], starts[k][2] + turn) for k in chosen])
         self._reset_metrics()
-        return dm_env.TimeStep(dm_env.StepType.FIRST, (0.0,), 1.0, self._observe())
+        return self._observe()
 
-    def step(self, actions: tuple[int, ...]) -> dm_env.TimeStep:
-        (action,) = actions
-        left, right = ACTIONS[self.action_names[action]]
-        jitter = 1.0 + self.noise * self.rng.standard_normal(2)
-        before = self.sim.pose()
-        self.sim.step([(left * jitter[0], right * jitter[1])])
+    def _step(self, actions: tuple[int, ...]):
+        n = self.n_robots
+        sim = self.sim
+        jitter = 1.0 + self.noise * self.rng.standard_normal(2 * n).reshape(n, 2)
+        before = [sim.pose(i) for i in range(n)]
+        sim.step([tuple(self._wheels[a] * j) for a, j in zip(actions, jitter)])
         self.steps += 1
-        obs = self._observe()
-        x, y, yaw = self.sim.pose()
-        forward = (x - before[0]) * math.cos(yaw) + (y - before[1]) * math.sin(yaw)
-        side = obs[0].readings[self._side_ir]
-        in_band = self.band[0] <= side <= self.band[1] and forward > 0.004  # 4 cm/s at 10 Hz
-        reward = IN_BAND_REWARD if in_band else 0.0
-        if in_band:
-            self._in_band += 1
-            self._along += forward
-            self._visited |= np.hypot(self._cx - x, self._cy - y) < self._reach
-        touching = self.sim.wall_distance() < 0.003
-        if touching and not self._touching:
-            self._collisions += 1
+        observations = self._observe()
+        rewards = []
+        for i in range(n):
+            x, y, yaw = sim.pose(i)
+            forward = (x - before[i][0]) * math.cos(yaw) + (y - before[i][1]) * math.sin(yaw)
+            side = self._ir[i][self._side_ir]
+            in_band = self.band[0] <= side <= self.band[1] and forward > 0.004  # 4 cm/s at 10 Hz
+            rewards.append(IN_BAND_REWARD if in_band else 0.0)
+            if in_band:
+                self._in_band[i] += 1
+                self._along[i] += forward
+                self._visited[i] |= np.hypot(self._cx - x, self._cy - y) < self._reach
+        touching = np.array([sim.wall_distance(i) < TOUCH for i in range(n)])
+        self._collisions += touching & ~self._touching
         self._touching = touching
-        step_type = dm_env.StepType.LAST if self.steps >= self.max_steps else dm_env.StepType.MID
-        return dm_env.TimeStep(step_type, (reward,), 1.0, obs)
+        if n > 1:
+            contact = sim.robot_gaps().min(axis=1) < TOUCH
+            self._contacts += contact & ~self._in_contact
+            self._in_contact = contact
+        return observations, rewards, LIMIT if self.steps >= self.max_steps else None
 
     def world(self, robot: int = 0) -> WallFollow:
         return self
@@ -193,16 +234,20 @@ class WallFollow(Task):
         return self.sim.pose(robot)
 
     def rays(self, robot: int = 0):
-        return self.sim.ir_rays(robot, self._ir)
+        return self.sim.ir_rays(robot, self._ir[robot])
 
     def image(self, robot: int = 0) -> np.ndarray:
-        return self.sim.render(robot) if self._image is None else self._image  # the sensed frame, if any
+        return self.sim.render(robot) if self._image is None else self._image[robot]  # the sensed frame, if any
 
     def alarm(self, robot: int = 0) -> str | None:
-        near = float(self._ir.min())
+        near = float(self._ir[robot].min())
         return f"proximity alarm: an obstacle {100 * near:.1f} cm away" if near < 0.01 else None
 
-    def problem_metrics(self) -> dict[str, float]:
+    def problem_metrics(self, robot: int = 0) -> dict[str, float]:
         n = max(self.steps, 1)
-        return {"in_band": self._in_band / n, "along_wall": self._along, "collisions": float(self._collisions),
-                "perimeter": float(self._visited.mean())}
+        return {"in_band": self._in_band[robot] / n, "along_wall": float(self._along[robot]),
+                "collisions": float(self._collisions[robot]), "perimeter": float(self._visited[robot].mean()),
+                "robot_contacts": float(self._contacts[robot])}
+
+    def close(self) -> None:
+        self.sim.close()

@@ -6,7 +6,8 @@ animat senses its 8 neighbours, north first and clockwise, 3 bits each (``.``
 north, north-east, ..., north-west. Moving into a rock leaves the animat where
 it is; moving onto food pays 1000 and ends the problem (discount 0). A problem
 starts on a uniformly random blank cell and is cut after ``max_steps`` steps
-(discount 1). The shipped map is the Woods2 of Wilson (1995); its optimum is
+(discount 1). The observation is the animat's ``bits`` and its ``position`` (row,
+column). The shipped map is the Woods2 of Wilson (1995); its optimum is
 1.6875 mean steps to food.
 """
 
@@ -15,11 +16,12 @@ from __future__ import annotations
 from collections import deque
 from pathlib import Path
 
-import dm_env
 import numpy as np
+from dm_env import specs
 
 from ics_lab.errors import ConfigError, FileFormatError
-from ics_lab.task import Observation, OptionSpec, Task
+from ics_lab.options import OptionSpec
+from ics_lab.task import GOAL, LIMIT, Robot, Task
 
 MAP = Path(__file__).with_name("woods2.txt")
 CODES = {".": (0, 0, 0), "O": (0, 1, 0), "Q": (0, 1, 1), "F": (1, 1, 0), "G": (1, 1, 1)}
@@ -66,10 +68,8 @@ class Woods2(Task):
     xcs_defaults = {"N": 800, "beta": 0.2, "gamma": 0.71, "theta_GA": 25, "epsilon_0": 10.0,
                     "chi": 0.8, "mu": 0.04, "P_hash": 0.33, "p_explr": 1.0,
                     "doActionSetSubsumption": False}
-    n_actions = 8
     reward_scale = FOOD_REWARD  # system error is reported as a fraction of the food reward
-    action_names = DIRECTIONS
-    bit_names = tuple(f"{d}.{b}" for d in DIRECTIONS for b in ("b0", "b1", "b2"))
+    robots = (Robot("robot0", tuple(f"{d}.{b}" for d in DIRECTIONS for b in ("b0", "b1", "b2")), DIRECTIONS),)
 
     def __init__(self, rng: np.random.Generator, map: str | None = None, max_steps: int = 50) -> None:
         if max_steps < 1:
@@ -79,11 +79,12 @@ class Woods2(Task):
         self.grid = read_map(MAP if map is None else Path(map))
         self.height, self.width = len(self.grid), len(self.grid[0])
         self.blanks = [(r, c) for r in range(self.height) for c in range(self.width) if self.grid[r][c] == "."]
-        self._bits = {}
+        self._observations = {}  # one read-only observation per blank cell, made once
         for r, c in self.blanks:
             bits = np.array([b for dr, dc in MOVES for b in CODES[self.cell(r + dr, c + dc)]], dtype=np.uint8)
-            bits.flags.writeable = False
-            self._bits[(r, c)] = bits
+            position = np.array([r, c], dtype=np.int64)
+            bits.flags.writeable = position.flags.writeable = False
+            self._observations[(r, c)] = ({"bits": bits, "position": position},)
         self.distance = self._food_distances()
         self.position = self.blanks[0]
         self.steps = 0
@@ -123,17 +124,18 @@ class Woods2(Task):
                 best.append(a)
         return best
 
-    def _timestep(self, step_type, reward: float, discount: float) -> dm_env.TimeStep:
-        obs = (Observation(self._bits[self.position], self.position),)
-        return dm_env.TimeStep(step_type, (reward,), discount, obs)
+    def observation_spec(self) -> tuple[dict[str, specs.Array], ...]:
+        return ({"bits": self.bits_spec(0),
+                 "position": specs.BoundedArray((2,), np.int64, 0, (self.height - 1, self.width - 1),
+                                                name="robot0/position")},)
 
-    def reset(self) -> dm_env.TimeStep:
+    def _reset(self):
         self.position = self.blanks[int(self.rng.integers(len(self.blanks)))]
         self.steps = 0
         self.start_distance = self.distance.get(self.position, -1)
-        return self._timestep(dm_env.StepType.FIRST, 0.0, 1.0)
+        return self._observations[self.position]
 
-    def step(self, actions: tuple[int, ...]) -> dm_env.TimeStep:
+    def _step(self, actions: tuple[int, ...]):
         (action,) = actions
         dr, dc = MOVES[action]
         r, c = self.position
@@ -142,18 +144,15 @@ class Woods2(Task):
         self.steps += 1
         if cell in FOOD:
             # The animat eats; the problem ends, so no observation of the food cell is needed.
-            return dm_env.TimeStep(dm_env.StepType.LAST, (FOOD_REWARD,), 0.0,
-                                   (Observation(self._bits[self.position], self.position),))
+            return self._observations[self.position], (FOOD_REWARD,), GOAL
         if cell not in ROCKS:
             self.position = n
-        if self.steps >= self.max_steps:
-            return self._timestep(dm_env.StepType.LAST, 0.0, 1.0)
-        return self._timestep(dm_env.StepType.MID, 0.0, 1.0)
+        return self._observations[self.position], (0.0,), LIMIT if self.steps >= self.max_steps else None
 
     def world(self, robot: int = 0) -> Woods2:
         return self
 
-    def problem_metrics(self) -> dict[str, float]:
+    def problem_metrics(self, robot: int = 0) -> dict[str, float]:
         return {"optimal_steps": float(self.start_distance)}
 
     def layout(self) -> dict[str, list]:

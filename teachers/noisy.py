@@ -12,23 +12,23 @@ class _Wrapper(Teacher):
 
     wraps = True
 
-    def __init__(self, task, rng, **params) -> None:
-        super().__init__(task, rng, **params)
+    def __init__(self, task, rng, robot: int = 0, **params) -> None:
+        super().__init__(task, rng, robot, **params)
         self.check()
-        self.inner = self._make_base(task, rng, self.base)
+        self.inner = self._make_base(task, rng, self.base, robot)
         self.sees = self.inner.sees  # what the base sees, the wrapper sees
 
     def check(self) -> None:
         """Raise ConfigError for parameters out of range."""
 
     @staticmethod
-    def _make_base(task, rng, name: str | None) -> Teacher:
+    def _make_base(task, rng, name: str | None, robot: int) -> Teacher:
         from ics_lab.plugins import parse_teacher
 
         spec = parse_teacher(name or task.default_teacher)
         if spec.name in ("noisy", "sparse"):
             raise ConfigError(f"base teacher {spec.text!r}: wrap a plain teacher, not another variant")
-        base = spec.build(task, rng)
+        base = spec.build(task, rng, robot)
         if not base.teaches:
             raise ConfigError(
                 f"task {task.name!r} has no scripted teacher to wrap: name one, e.g. noisy:0.2:base=oracle"
@@ -38,6 +38,12 @@ class _Wrapper(Teacher):
 
     def reset(self) -> None:
         self.inner.reset()
+
+    def open(self) -> None:
+        self.inner.open()
+
+    def close(self) -> None:
+        self.inner.close()
 
 
 class Noisy(_Wrapper):
@@ -57,9 +63,9 @@ class Noisy(_Wrapper):
 
     def advise(self, view: View) -> int | None:
         action = self.inner.advise(view)
-        if action is None or self.task.n_actions < 2 or self.rng.random() >= self.rate:
+        if action is None or self.n_actions < 2 or self.rng.random() >= self.rate:
             return action
-        other = int(self.rng.integers(self.task.n_actions - 1))
+        other = int(self.rng.integers(self.n_actions - 1))
         return other + (other >= action)
 
 
@@ -73,8 +79,8 @@ class Sparse(_Wrapper):
         "base": OptionSpec(str, None, "the teacher to make sparse; default: the task's scripted teacher"),
     }
 
-    def __init__(self, task, rng, **params) -> None:
-        super().__init__(task, rng, **params)
+    def __init__(self, task, rng, robot: int = 0, **params) -> None:
+        super().__init__(task, rng, robot, **params)
         self._asked = 0  # requests so far, over all problems
 
     def check(self) -> None:

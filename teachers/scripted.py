@@ -28,9 +28,9 @@ class Oracle(Teacher):
     summary = "sees the world; one of the optimal moves (Woods2: shortest way to food)"
     sees = "world"
 
-    def __init__(self, task, rng, **params) -> None:
-        super().__init__(task, rng, **params)
-        if not hasattr(task.world(), "best_actions"):
+    def __init__(self, task, rng, robot: int = 0, **params) -> None:
+        super().__init__(task, rng, robot, **params)
+        if not hasattr(task.world(robot), "best_actions"):
             raise ConfigError(
                 f"teacher 'oracle' needs a task whose world offers best_actions(); task {task.name!r} has none"
             )

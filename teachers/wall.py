@@ -17,8 +17,8 @@ def _mirror(action: int) -> int:
 
 
 class _WallTeacher(Teacher):
-    def __init__(self, task, rng, **params) -> None:
-        super().__init__(task, rng, **params)
+    def __init__(self, task, rng, robot: int = 0, **params) -> None:
+        super().__init__(task, rng, robot, **params)
         if getattr(task, "name", None) != "wall_follow":
             raise ConfigError(f"teacher {self.name!r} teaches the wall_follow task, not {task.name!r}")
         self.low, self.high = task.band
@@ -34,7 +34,7 @@ class WallFollower(_WallTeacher):
     sees = "sensors"
 
     def advise(self, view: View) -> int | None:
-        ir = view.readings
+        ir = view.observation["ir"]
         if self.mirror:  # swap left and right sensors
             ir = ir[[5, 4, 3, 2, 1, 0, 7, 6]]
         front_l, front_r, right45, right = ir[2:6]
@@ -61,7 +61,7 @@ class Overseer(_WallTeacher):
 
     def advise(self, view: View) -> int | None:
         sim = view.world.sim
-        x, y, yaw = sim.pose()
+        x, y, yaw = sim.pose(view.robot)
         sign = 1.0 if self.mirror else -1.0  # the wall lies on this side (+: left)
         ahead = [(w.distance(x + 0.07 * math.cos(yaw), y + 0.07 * math.sin(yaw))) for w in sim.walls]
         if min(ahead) < 0.02:

@@ -1,30 +1,36 @@
 """The rerun recorder: a run as an ``.rrd`` file for the rerun viewer.
 
-rerun is imported here only, lazily. Entity paths (fixed, so that blueprints and
-scripts can rely on them):
+rerun is imported here only, lazily. Entity paths, one set per robot under the
+robot's name ``{robot}`` (``task.robots[i].name``: ``robot0``, ``robot1``, ...):
 
 - ``world/walls`` (static line strips) or ``world/grid`` (static boxes: Woods2)
-- ``world/robot{i}`` (the pose, as a transform) with ``world/robot{i}/body`` (static, in
-  the robot's frame: a box and an arrow along its heading)
-- ``world/path/robot{i}`` (the position at every step; the "path" view shows the last
-  PATH_STEPS of them: the trail), ``world/ir/robot{i}`` (IR rays as arrows in world
-  coordinates, coloured by distance) and ``world/ir_hits/robot{i}``
-- ``robot{i}/camera`` (image, every ``image_interval`` steps), ``robot{i}/bits``
-  (the condition bits; their names once, static, at ``robot0/bit_names``)
-- ``robot{i}/rules/match_set`` (one row per step, columns id, condition, action,
-  prediction, error, fitness, numerosity, in_action_set), ``robot{i}/rules/
-  prediction_array``, ``robot{i}/decision`` (action and who chose it),
-  ``robot{i}/events`` (teaching started/ended, budget left, taught rules,
+- ``world/{robot}`` (the pose, as a transform) with ``world/{robot}/body`` (static, in
+  the robot's frame: a box and an arrow along its heading, in the robot's colour)
+- ``world/path/{robot}`` (the position at every step; the "path" view shows the last
+  PATH_STEPS of them: the trail), ``world/ir/{robot}`` (IR rays as arrows in world
+  coordinates, coloured by distance) and ``world/ir_hits/{robot}``
+- ``{robot}/camera`` (image, every ``image_interval`` steps), ``{robot}/bits``
+  (the condition bits; their names once, static, at ``{robot}/bit_names``)
+- ``{robot}/rules/match_set`` (one row per step, columns id, condition, action,
+  prediction, error, fitness, numerosity, in_action_set), ``{robot}/rules/
+  prediction_array``, ``{robot}/decision`` (action and who chose it),
+  ``{robot}/events`` (teaching started/ended, budget left, taught rules,
   proximity alarms)
-- ``plots/robot{i}/reward`` per step; ``plots/{explore,exploit}/{figure}`` per problem
+- ``plots/reward/{robot}`` per step; ``plots/{explore,exploit}/{robot}/{figure}`` per problem
 
-Timelines: ``step``, ``sim_time`` and ``problem``. Saving to a file never spawns a
-viewer and sends nothing over the network.
+Every field of a step is of the state in which its action was chosen; the step's
+reward is the one that action earned. Timelines: ``step``, ``sim_time`` and ``problem``. Saving to a file never spawns a
+viewer and sends nothing over the network. Streaming live (``live``) goes to
+127.0.0.1 only, through the same recorder (a file and a stream can be written at
+once), and sends what is buffered at least every LIVE_SECONDS.
 """
 
 from __future__ import annotations
 
 import math
+import re
+import socket
+import time
 from pathlib import Path
 
 import numpy as np
@@ -32,11 +38,13 @@ import pyarrow as pa
 
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL, RULE_COLUMNS, Recorder, StepRecord
 from ics_lab.errors import IcsLabError
-from ics_lab.xcs.population import ERROR, FITNESS, PREDICTION, conditions_to_chars
+from ics_lab.xcs import RuleLog
 
+ROBOT_COLOURS = ((70, 130, 200), (220, 90, 70), (80, 170, 90), (200, 160, 40), (150, 90, 190), (60, 170, 170))
 PATH_STEPS = 400  # the trail: the positions of the last steps, shown by the "path" view
 FLUSH_STEPS = 2000  # steps buffered before they are sent
 FLUSH_IMAGE_BYTES = 32 << 20  # or camera frames buffered
+LIVE_SECONDS = 0.1  # streaming live: what is buffered is sent at least this often
 
 
 def import_rerun():
@@ -51,9 +59,9 @@ def import_rerun():
 
 class StepColumns:
     """One robot's steps as columns: scalars in lists, arrays preallocated and filled one
-    row per step, the match sets' rules gathered from the population straight into
-    growable rule columns (``row_end[i]``: rules up to step i). Used once: rerun reads
-    the sent arrays in place, so they are never refilled."""
+    row per step, the match sets' rules copied by the learner's RuleLog (``row_end[i]``:
+    rules up to step i). Used once: rerun reads the sent arrays in place, so they are
+    never refilled."""
 
     def __init__(self, first: StepRecord, capacity: int) -> None:
         self.capacity = capacity
@@ -73,23 +81,8 @@ class StepColumns:
             k = len(first.rays[0])
             self.ray_start, self.ray_direction = np.empty((capacity, k, 3)), np.empty((capacity, k, 3))
             self.ray_length = np.empty((capacity, k))
-        pop = first.rules.population
-        self._allocate_rules(capacity * 64, pop.care.shape[1])  # pages are touched only when used
+        self.rules = RuleLog(len(first.bits), capacity * 64)
         self.n = 0
-        self.rows = 0
-
-    def _allocate_rules(self, rows: int, n_words: int) -> None:
-        self.ints = np.empty((3, rows), dtype=np.int64)  # the population's: id, action, numerosity
-        self.care = np.empty((rows, n_words), dtype=np.uint64)
-        self.value = np.empty((rows, n_words), dtype=np.uint64)
-        self.params = np.empty((3, rows))  # the population's first three: prediction, error, fitness
-
-    def _grow_rules(self, needed: int) -> None:
-        rows = self.rows
-        ints, care, value, params = self.ints, self.care, self.value, self.params
-        self._allocate_rules(max(needed, 2 * ints.shape[1]), care.shape[1])
-        self.ints[:, :rows], self.params[:, :rows] = ints[:, :rows], params[:, :rows]
-        self.care[:rows], self.value[:rows] = care[:rows], value[:rows]
 
     @property
     def full(self) -> bool:
@@ -100,7 +93,6 @@ class StepColumns:
         self.step.append(r.step)
         self.sim_time.append(r.sim_time)
         self.problem.append(r.problem)
-        self.reward.append(r.reward)
         self.action.append(r.action)
         self.decisions.append((r.action_name, r.chosen_by))
         self.bits[i] = r.bits
@@ -109,20 +101,7 @@ class StepColumns:
             self.pose.append(r.pose)
         if self.ray_start is not None:
             self.ray_start[i], self.ray_direction[i], self.ray_length[i] = r.rays  # copies of views
-        # The match set is copied now, one gather per block of the population. Measured
-        # during runs: gathering the 2-D blocks into a new array and copying that is
-        # quicker than gathering into the columns' (strided) slices, and the other way
-        # round for the words (mode="clip": the rows are valid, so numpy writes in place).
-        pop, rows = r.rules.population, r.rules.rows
-        start = self.rows
-        end = start + len(rows)
-        if end > self.ints.shape[1]:
-            self._grow_rules(end)
-        self.ints[:, start:end] = pop.ints.take(rows, axis=1)
-        self.params[:, start:end] = pop.params[:3].take(rows, axis=1)  # not the action set size
-        pop.care.take(rows, axis=0, out=self.care[start:end], mode="clip")
-        pop.value.take(rows, axis=0, out=self.value[start:end], mode="clip")
-        self.rows = self.row_end[i] = end
+        self.row_end[i] = self.rules.append(r.rules)  # the match set, copied now
         if r.events:
             for event in r.events:
                 self.events.append((r.step, event))
@@ -164,23 +143,57 @@ class RerunRecorder(Recorder):
 
     active = True
 
-    def __init__(self, path: str | Path, image_interval: int = DEFAULT_IMAGE_INTERVAL,
-                 application: str = "ics-lab") -> None:
+    def __init__(self, path: str | Path | None, image_interval: int = DEFAULT_IMAGE_INTERVAL,
+                 application: str = "ics-lab", live: str | None = None) -> None:
         if image_interval < 0:
             raise IcsLabError(f"image interval {image_interval} is invalid: use 0 (no images) or more steps")
+        if path is None and live is None:
+            raise IcsLabError("a recorder needs a file to write or a live stream (--record, --live)")
         self.rr = import_rerun()
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.path = None if path is None else Path(path)
         self.image_interval = image_interval
+        self.live_url: str | None = None
+        self.live = live is not None
         self.rec = self.rr.RecordingStream(application)
-        self.rec.save(str(self.tmp_path))
+        sinks = []
+        if live is not None:
+            sinks.append(self._live_sink(live))
+        if self.path is not None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            sinks.append(self.rr.FileSink(str(self.tmp_path)))
+        self.rec.set_sinks(*sinks)
         self._columns: dict[int, StepColumns] = {}  # per robot
         self._figures: list[tuple] = []
         self._images: list[tuple] = []
         self._image_bytes = 0
         self._last_step = 0
+        self._last_send = time.perf_counter()
         self._ray_reach = None
         self._task_name = ""
+        self._names: list[str] = []  # the robots' names: their entity paths
+
+    def _live_sink(self, live: str):
+        """``serve`` or ``serve:PORT``: host a stream on 127.0.0.1 that viewers connect to;
+        a ``rerun+http://127.0.0.1:PORT/proxy`` URL: send to a viewer listening there."""
+        rr = self.rr
+        if live == "serve" or live.startswith("serve:"):
+            port = _free_port() if live == "serve" else _port(live[6:], live)
+            sink = rr.GrpcServerSink("127.0.0.1", port)  # localhost only: rerun's default is every interface
+            self.live_url = f"rerun+http://127.0.0.1:{port}/proxy"
+            return sink
+        match = re.fullmatch(r"rerun\+http://(127\.0\.0\.1|localhost):(\d+)/proxy", live)
+        if not match:
+            raise IcsLabError(f"--live {live!r}: give serve, serve:PORT, or the URL of a viewer on this machine, "
+                              "rerun+http://127.0.0.1:PORT/proxy (streams stay on localhost; reach another "
+                              "machine's viewer through an ssh tunnel)")
+        port = _port(match.group(2), live)
+        try:
+            socket.create_connection(("127.0.0.1", port), timeout=1.0).close()
+        except OSError:
+            raise IcsLabError(f"--live {live}: no viewer listens on port {port}; start one with "
+                              f"'rerun --bind 127.0.0.1 --port {port}', or use --live serve") from None
+        self.live_url = live
+        return rr.GrpcSink(live)
 
     @property
     def tmp_path(self) -> Path:
@@ -193,6 +206,7 @@ class RerunRecorder(Recorder):
         rec.send_blueprint(self._blueprint(task))
         layout = task.layout() if hasattr(task, "layout") else {}
         self._task_name = spec.task
+        self._names = [robot.name for robot in task.robots]
         self._ray_reach = layout.get("ray_reach")  # rays are coloured by length / reach
         if layout.get("segments"):
             strips = [[(x0, y0, 0.0), (x1, y1, 0.0)] for x0, y0, x1, y1 in layout["segments"]]
@@ -210,35 +224,39 @@ class RerunRecorder(Recorder):
                     static=True)
         rec.log("run", rr.TextDocument(f"task {spec.task}, teacher {spec.teacher}, seed {spec.seed}, "
                                        f"{spec.problems} problems"), static=True)
-        rec.log("robot0/bit_names", rr.TextDocument("\n".join(task.bit_names)), static=True)
         radius = layout.get("robot_radius", 0.05)
-        rec.log("world/robot0/body", rr.Boxes3D(half_sizes=[(radius, radius, radius / 2)], colors=(70, 130, 200)),
-                static=True)
-        rec.log("world/robot0/body/heading", rr.Arrows3D(origins=[(0.0, 0.0, radius / 2)],
-                                                         vectors=[(2 * radius, 0.0, 0.0)], colors=(70, 130, 200)),
-                static=True)
+        for i, robot in enumerate(task.robots):
+            colour = ROBOT_COLOURS[i % len(ROBOT_COLOURS)]
+            rec.log(f"{robot.name}/bit_names", rr.TextDocument("\n".join(robot.bit_names)), static=True)
+            rec.log(f"world/{robot.name}/body", rr.Boxes3D(half_sizes=[(radius, radius, radius / 2)], colors=colour),
+                    static=True)
+            rec.log(f"world/{robot.name}/body/heading", rr.Arrows3D(
+                origins=[(0.0, 0.0, radius / 2)], vectors=[(2 * radius, 0.0, 0.0)], colors=colour), static=True)
 
     def _blueprint(self, task):
         rrb = self.rr.blueprint
+        names = [robot.name for robot in task.robots]
         steps_back = rrb.TimeRangeBoundary.cursor_relative(seq=-PATH_STEPS)
         left = [rrb.Spatial3DView(origin="world", name="world", contents=["$origin/**", "- $origin/path/**"]),
                 rrb.Spatial3DView(origin="world", name=f"path (last {PATH_STEPS} steps)",
                                   contents=["$origin/walls", "$origin/pillars", "$origin/grid", "$origin/path/**",
-                                            "$origin/robot0/**"],
+                                            *[f"$origin/{name}/**" for name in names]],
                                   time_ranges=rrb.VisibleTimeRange("step", start=steps_back,
                                                                    end=rrb.TimeRangeBoundary.cursor_relative()))]
         if getattr(task, "has_camera", False):
-            left.append(rrb.Spatial2DView(origin="robot0/camera", name="robot view"))
-        rules = rrb.Vertical(
-            rrb.DataframeView(origin="robot0/rules/match_set", name="match set"),
-            rrb.TimeSeriesView(origin="robot0/rules/prediction_array", name="prediction array"),
-            rrb.TextLogView(origin="robot0", name="decisions and events"),
-            rrb.DataframeView(origin="robot0/bits", name="condition bits (names: robot0/bit_names)"),
-        )
+            cameras = [rrb.Spatial2DView(origin=f"{name}/camera", name=f"{name} view") for name in names]
+            left.append(cameras[0] if len(cameras) == 1 else rrb.Tabs(*cameras, name="robot views"))
+        rules = [rrb.Vertical(
+            rrb.DataframeView(origin=f"{name}/rules/match_set", name=f"{name}: match set"),
+            rrb.TimeSeriesView(origin=f"{name}/rules/prediction_array", name=f"{name}: prediction array"),
+            rrb.TextLogView(origin=name, name=f"{name}: decisions and events"),
+            rrb.DataframeView(origin=f"{name}/bits", name=f"{name}: condition bits (names: {name}/bit_names)"),
+            name=name) for name in names]
         plots = rrb.Vertical(rrb.TimeSeriesView(origin="plots/exploit", name="exploit problems"),
                              rrb.TimeSeriesView(origin="plots/explore", name="explore problems"),
-                             rrb.TimeSeriesView(origin="plots/robot0", name="reward"))
-        return rrb.Blueprint(rrb.Horizontal(rrb.Vertical(*left), rules, plots), collapse_panels=False)
+                             rrb.TimeSeriesView(origin="plots/reward", name="reward per step"))
+        return rrb.Blueprint(rrb.Horizontal(rrb.Vertical(*left), rules[0] if len(rules) == 1 else rrb.Tabs(*rules),
+                                            plots), collapse_panels=False)
 
     # -- steps ------------------------------------------------------------------------
     # Each robot's steps are written into preallocated columns (StepColumns) and sent
@@ -256,10 +274,22 @@ class RerunRecorder(Recorder):
         if record.image is not None:
             self._images.append((record.robot, record.step, record.sim_time, record.problem, record.image))
             self._image_bytes += record.image.nbytes
-        if columns.full or self._image_bytes >= FLUSH_IMAGE_BYTES:
+
+    def rewards(self, rewards: np.ndarray) -> None:
+        for robot, columns in self._columns.items():
+            columns.reward.append(float(rewards[robot]))
+        if self._due():
             self._flush()
 
+    def _due(self) -> bool:
+        """Whether the buffered steps are sent now: every FLUSH_STEPS steps, when the camera
+        frames fill FLUSH_IMAGE_BYTES, and when streaming live every LIVE_SECONDS."""
+        if self.live and time.perf_counter() - self._last_send >= LIVE_SECONDS:
+            return True
+        return self._image_bytes >= FLUSH_IMAGE_BYTES or any(c.full for c in self._columns.values())
+
     def _flush(self) -> None:
+        self._last_send = time.perf_counter()
         for robot, columns in self._columns.items():
             if columns.n:
                 self._last_step = int(columns.step[columns.n - 1])
@@ -287,9 +317,10 @@ class RerunRecorder(Recorder):
         action = np.array(c.action, dtype=np.int64)
         index = self._index(np.array(c.step, dtype=np.int64), np.array(c.sim_time),
                             np.array(c.problem, dtype=np.int64))
-        p = f"robot{robot}"
-        rec.send_columns(f"plots/{p}/reward", indexes=index,
-                         columns=rr.Scalars.columns(scalars=np.array(c.reward, dtype=float)))
+        p = self._names[robot]
+        reward = c.reward[:n] + [math.nan] * (n - len(c.reward))  # a run that failed mid-step
+        rec.send_columns(f"plots/reward/{p}", indexes=index,
+                         columns=rr.Scalars.columns(scalars=np.array(reward, dtype=float)))
         kinds: dict[tuple[str, str], int] = {}
         codes = [kinds.setdefault(decision, len(kinds)) for decision in c.decisions]
         rec.send_columns(f"{p}/decision", indexes=index, columns=rr.TextLog.columns(
@@ -301,16 +332,16 @@ class RerunRecorder(Recorder):
             bits=pa.array(c.bits[:n].ravel())).partition([n_bits] * n))
         rows = int(c.row_end[n - 1])
         lengths = np.diff(c.row_end[:n], prepend=0)
-        ids, actions, numerosity = c.ints[:, :rows]
-        params = c.params[:, :rows]
+        rules = c.rules.columns(rows)
+        ids, actions = rules["id"], rules["action"]
         one, inverse = _one_of_each(ids)  # each rule's text is made once
-        conditions = _texts(conditions_to_chars(c.care[one], c.value[one], n_bits), inverse)
+        conditions = _texts(c.rules.conditions(one), inverse)
         chosen = np.repeat(action, lengths)
         values = {"id": ids.astype(np.uint32), "condition": conditions, "action": actions.astype(np.uint16),
                   # float32 is exact to 7 digits and halves the file
-                  "prediction": params[PREDICTION].astype(np.float32),
-                  "error": params[ERROR].astype(np.float32), "fitness": params[FITNESS].astype(np.float32),
-                  "numerosity": numerosity.astype(np.uint32),
+                  "prediction": rules["prediction"].astype(np.float32),
+                  "error": rules["error"].astype(np.float32), "fitness": rules["fitness"].astype(np.float32),
+                  "numerosity": rules["numerosity"].astype(np.uint32),
                   "in_action_set": (actions == chosen).astype(np.uint8)}  # 1: in [A]
         rec.send_columns(f"{p}/rules/match_set", indexes=index, columns=rr.AnyValues.columns(
             **{name: values[name] if name == "condition" else pa.array(values[name]) for name in RULE_COLUMNS}
@@ -359,22 +390,23 @@ class RerunRecorder(Recorder):
                                                      color_model={1: "L", 3: "RGB", 4: "RGBA"}[channels],
                                                      channel_datatype="U8")
             self.rec.send_columns(
-                f"robot{robot}/camera", indexes=self._index(*zip(*[g[1:4] for g in group])),
+                f"{self._names[robot]}/camera", indexes=self._index(*zip(*[g[1:4] for g in group])),
                 columns=rr.Image.columns(buffer=np.stack([g[4] for g in group]).reshape(len(group), -1),
                                          format=[image_format] * len(group)))
 
-    def end_problem(self, problem: int, mode: str, figures: dict[str, float]) -> None:
+    def end_problem(self, problem: int, mode: str, figures: dict[str, dict[str, float]]) -> None:
         self._figures.append((problem, mode, figures))
 
     def _send_figures(self, rows: list) -> None:
         rr, rec = self.rr, self.rec
         series: dict[str, tuple[list, list]] = {}
-        for problem, mode, figures in rows:
-            for name, value in figures.items():
-                if value == value:  # NaN: nothing to plot
-                    problems, values = series.setdefault(f"plots/{mode}/{name}", ([], []))
-                    problems.append(problem)
-                    values.append(float(value))
+        for problem, mode, per_robot in rows:
+            for robot, figures in per_robot.items():
+                for name, value in figures.items():
+                    if value == value:  # NaN: nothing to plot
+                        problems, values = series.setdefault(f"plots/{mode}/{robot}/{name}", ([], []))
+                        problems.append(problem)
+                        values.append(float(value))
         for entity, (problems, values) in series.items():
             rec.send_columns(entity, indexes=[rr.TimeColumn("problem", sequence=np.array(problems))],
                              columns=rr.Scalars.columns(scalars=np.array(values)))
@@ -385,10 +417,12 @@ class RerunRecorder(Recorder):
         try:
             last = max((int(c.step[c.n - 1]) for c in self._columns.values() if c.n), default=self._last_step)
             self.rec.set_time("step", sequence=last)
-            self.rec.log("robot0/events", self.rr.TextLog(reason, level="ERROR"))
+            for name in self._names or ["run"]:
+                self.rec.log(f"{name}/events", self.rr.TextLog(reason, level="ERROR"))
             self.close()
         except Exception:  # noqa: BLE001
-            self.tmp_path.unlink(missing_ok=True)
+            if self.path is not None:
+                self.tmp_path.unlink(missing_ok=True)
 
     def close(self) -> None:
         """Send what is buffered, finish the file and move it into place (written to a
@@ -396,4 +430,23 @@ class RerunRecorder(Recorder):
         self._flush()
         self.rec.flush()
         self.rec.disconnect()
-        self.tmp_path.replace(self.path)
+        if self.path is not None:
+            self.tmp_path.replace(self.path)
+
+
+def _port(text: str, what: str) -> int:
+    if not text.isdigit() or not 0 < int(text) < 65536:
+        raise IcsLabError(f"--live {what}: {text!r} is not a port number (1-65535)")
+    return int(text)
+
+
+def _free_port() -> int:
+    """rerun's usual port 9876 if it is free on 127.0.0.1, else one the system picks."""
+    for port in (9876, 0):
+        with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+            try:
+                probe.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+            return probe.getsockname()[1]
+    raise IcsLabError("--live serve: no free port on 127.0.0.1; give one with --live serve:PORT")

@@ -23,7 +23,7 @@ import pyarrow as pa
 from ics_lab.errors import ConfigError
 from ics_lab.experiments.results import read_table, to_arrow, write_table
 from ics_lab.experiments.stats import bootstrap_interval, holm, mann_whitney
-from ics_lab.experiments.summary import WINDOW, mean_interval, milestones_for, moving_average
+from ics_lab.experiments.summary import WINDOW, mean_interval, milestones_for, moving_average, series_keys, unit_labels
 from ics_lab.experiments.sweep import Sweep, SweepResult, execute_sweep, option_values
 from ics_lab.files import atomic_path
 from ics_lab.plugins import load_task
@@ -46,19 +46,22 @@ def collect(out: Path, sweep: Sweep) -> pa.Table:
     return table.replace_schema_metadata(to_arrow({"x": [0]}).schema.metadata)
 
 
-def run_curves(table: pa.Table, metric: str, window: int = WINDOW) -> dict[tuple[str, str], dict]:
+def run_curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: str = "robot") -> dict[tuple[str, str], dict]:
     """Per (setting, teacher), runs x exploit problems arrays: ``curves`` (the metric's
-    moving average), ``teachings`` and ``taught_steps`` (used so far in the run)."""
-    columns = {name: table[name].to_pylist() for name in ("setting", "teacher", "run_id", "mode")}
+    moving average), ``teachings`` and ``taught_steps`` (used so far in the run). In a
+    table of several robots, "teacher" is the teacher with the robot (or its role or
+    team, as the task's ``group_by`` says) beside it, and each robot of a run is a row."""
+    columns = {name: table[name].to_pylist() for name in ("setting", "mode")}
+    units = unit_labels(table, group_by)
+    keys = series_keys(table)
     values = table[metric].to_numpy(zero_copy_only=False).astype(float)
     problems = table["problem"].to_numpy()
     teachings = table["teachings"].to_numpy().astype(float)
     taught = table["taught_steps"].to_numpy().astype(float)
-    rows_of: dict[tuple[str, str], dict[str, list[int]]] = {}
-    for i, (setting, teacher, run_id, mode) in enumerate(zip(columns["setting"], columns["teacher"],
-                                                             columns["run_id"], columns["mode"])):
+    rows_of: dict[tuple[str, str], dict] = {}
+    for i, (setting, unit, key, mode) in enumerate(zip(columns["setting"], units, keys, columns["mode"])):
         if mode == "exploit":
-            rows_of.setdefault((setting, teacher), {}).setdefault(run_id, []).append(i)
+            rows_of.setdefault((setting, unit), {}).setdefault(key, []).append(i)
     out = {}
     for key, runs in rows_of.items():
         ordered = [np.array(rows)[np.argsort(problems[rows], kind="stable")] for rows in runs.values()]
@@ -69,10 +72,10 @@ def run_curves(table: pa.Table, metric: str, window: int = WINDOW) -> dict[tuple
     return out
 
 
-def summarize_sweep(table: pa.Table, metrics, milestones) -> list[dict]:
+def summarize_sweep(table: pa.Table, metrics, milestones, group_by: str = "robot") -> list[dict]:
     rows = []
     for metric in metrics:
-        for (setting, teacher), group in run_curves(table, metric).items():
+        for (setting, teacher), group in run_curves(table, metric, group_by=group_by).items():
             curves = group["curves"]
             for k in milestones:
                 if k > curves.shape[1]:
@@ -86,8 +89,9 @@ def summarize_sweep(table: pa.Table, metrics, milestones) -> list[dict]:
     return rows
 
 
-def pairwise_tests(table: pa.Table, metric: str, milestones, lower_is_better: bool) -> list[dict]:
-    groups = run_curves(table, metric)
+def pairwise_tests(table: pa.Table, metric: str, milestones, lower_is_better: bool, group_by: str = "robot"
+                   ) -> list[dict]:
+    groups = run_curves(table, metric, group_by=group_by)
     rows = []
     for setting in dict.fromkeys(s for s, _ in groups):
         teachers = [t for s, t in groups if s == setting]
@@ -127,9 +131,9 @@ def _rows_table(rows: list[dict], names: tuple[str, ...]) -> pa.Table:
     return to_arrow({name: [r[name] for r in rows] for name in names})
 
 
-def plot_sweep_curves(table: pa.Table, metric: str, path: Path, title: str) -> None:
+def plot_sweep_curves(table: pa.Table, metric: str, path: Path, title: str, group_by: str = "robot") -> None:
     plt = _pyplot()
-    groups = run_curves(table, metric)
+    groups = run_curves(table, metric, group_by=group_by)
     settings = list(dict.fromkeys(s for s, _ in groups))
     fig, axes = _panels(plt, len(settings))
     for ax, setting in zip(axes, settings):
@@ -151,10 +155,10 @@ def plot_sweep_curves(table: pa.Table, metric: str, path: Path, title: str) -> N
     _save(plt, fig, path)
 
 
-def plot_effort(table: pa.Table, metric: str, milestones, path: Path, title: str) -> None:
+def plot_effort(table: pa.Table, metric: str, milestones, path: Path, title: str, group_by: str = "robot") -> None:
     """Per setting, a panel at the first and at the last milestone: the metric against taught steps."""
     plt = _pyplot()
-    groups = run_curves(table, metric)
+    groups = run_curves(table, metric, group_by=group_by)
     settings = list(dict.fromkeys(s for s, _ in groups))
     ks = list(dict.fromkeys((min(milestones), max(milestones))))
     panels = [(setting, k) for setting in settings for k in ks]
@@ -277,12 +281,13 @@ def compare(sweep: Sweep, out: Path, *, milestones=None, workers=None, backend: 
     table = collect(out, sweep)
     metric = task_cls.summary_metrics[0]
     lower = metric in task_cls.lower_is_better
-    summary = summarize_sweep(table, task_cls.summary_metrics, milestones)
-    tests = pairwise_tests(table, metric, milestones, lower)
+    group_by = task_cls.group_by
+    summary = summarize_sweep(table, task_cls.summary_metrics, milestones, group_by)
+    tests = pairwise_tests(table, metric, milestones, lower, group_by)
     write_table(_rows_table(summary, SUMMARY_COLUMNS), out / "summary")
     write_table(_rows_table(tests, TEST_COLUMNS), out / "tests")
-    plot_sweep_curves(table, metric, out / "curves.png", sweep.base.task)
-    plot_effort(table, metric, milestones, out / "effort.png", sweep.base.task)
+    plot_sweep_curves(table, metric, out / "curves.png", sweep.base.task, group_by)
+    plot_effort(table, metric, milestones, out / "effort.png", sweep.base.task, group_by)
     write_table(table, out / "results")  # last: the complete table of a complete sweep
     text = format_comparison(summary, tests, metric, lower)
     return text + (f"{len(result.jobs)} runs ({result.kept} kept from before, {result.computed} computed now in "

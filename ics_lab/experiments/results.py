@@ -10,7 +10,7 @@ import pyarrow.parquet as pq
 
 from ics_lab.files import atomic_path
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: a row per problem per robot (robot, robot_teacher columns)
 
 
 def to_arrow(columns: dict[str, list]) -> pa.Table:

@@ -9,6 +9,7 @@ and one exploit row.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import time
@@ -20,7 +21,8 @@ import numpy as np
 
 import ics_lab
 from ics_lab.errors import ConfigError, UnknownNameError, did_you_mean
-from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL, MatchSet, Recorder, StepRecord
+from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL, Recorder
+from ics_lab.experiments.driver import Driver, Pacer
 from ics_lab.experiments.results import write_table
 from ics_lab.files import write_text_atomic
 from ics_lab.ics.covering import SimilarityCovering
@@ -28,7 +30,8 @@ from ics_lab.ics.rgc import RuleGeneration
 from ics_lab.ics.session import Session
 from ics_lab.ics.triggers import TeachingBudget, make_trigger
 from ics_lab.options import OptionSpec, convert
-from ics_lab.plugins import load_task, parse_teacher
+from ics_lab.plugins import load_task, parse_teachers
+from ics_lab.task import Task
 from ics_lab.xcs import XCS, RandomCovering, XCSConfig
 
 COVERINGS = {"random": RandomCovering, "similar": SimilarityCovering}
@@ -54,6 +57,10 @@ class RunSpec:
     covering: str = "random"
     label: str = ""  # a sweep's setting (e.g. "xcs.N=400"), so that run ids stay unique
 
+    def __post_init__(self) -> None:
+        # The robots' teachers joined by + (a run's --teacher may join them by commas too).
+        self.teacher = "+".join(part.strip() for part in str(self.teacher).replace(",", "+").split("+"))
+
     @property
     def run_id(self) -> str:
         return f"{self.task}-{self.teacher}{'-' + self.label if self.label else ''}-s{self.seed}"
@@ -69,18 +76,45 @@ class RunSpec:
 class RunResult:
     spec: RunSpec
     columns: dict[str, list]
-    xcs: XCS
+    learners: list[XCS]  # one per robot
     seconds: float
     task_metrics: tuple[str, ...] = ("steps", "system_error")  # what summaries show, main one first
+    robots: tuple[str, ...] = ("robot0",)
+    pacer: Pacer | None = None  # with --realtime: its lag figures
+
+    @property
+    def xcs(self) -> XCS:
+        """The learner of a one-robot run."""
+        if len(self.learners) != 1:
+            raise ConfigError(f"this run has {len(self.learners)} robots: take result.learners[i]")
+        return self.learners[0]
 
 
-def load_population(path: str | Path) -> XCS:
-    """A saved population (or a run folder's population.npz), with the covering it was trained with."""
+def population_path(path: str | Path, robot: str | None = None) -> Path:
+    """The population file a path stands for: the file itself, or a run folder's
+    (population.npz; with several robots, the one of ``robot``)."""
+    path = Path(path)
+    if not path.is_dir():
+        return path
+    if (path / "population.npz").is_file() and robot in (None, "robot0"):
+        return path / "population.npz"
+    several = sorted(p.name.removeprefix("population-").removesuffix(".npz") for p in path.glob("population-*.npz"))
+    if robot is None:
+        if several:
+            raise ConfigError(f"{path}: a run of {len(several)} robots ({', '.join(several)}); name one "
+                              f"(--robot {several[0]}) or give its population file")
+        return path / "population.npz"  # missing: the loader says so
+    if robot not in several:
+        raise ConfigError(f"{path}: no population of robot {robot!r}; the run has "
+                          f"{', '.join(several) or 'one robot (population.npz)'}")
+    return path / f"population-{robot}.npz"
+
+
+def load_population(path: str | Path, robot: str | None = None) -> XCS:
+    """A saved population (or a run folder's), with the covering it was trained with."""
     from ics_lab.xcs.storage import read_header
 
-    path = Path(path)
-    if path.is_dir():
-        path = path / "population.npz"
+    path = population_path(path, robot)
     name = read_header(path).get("coverer", "random")
     return XCS.load(path, coverer=COVERINGS.get(name, RandomCovering)())
 
@@ -142,166 +176,180 @@ def claim_output(out: Path, overwrite: bool) -> None:
         raise ConfigError(f"--out {out}: cannot write there ({exc.strerror}); pass a writable folder") from None
 
 
-def build(spec: RunSpec):
-    """The task, the learner and the session of a run, seeded from ``spec.seed`` alone."""
+def build(spec: RunSpec) -> tuple[Task, list[Session], list[str]]:
+    """The task, one session per robot (its learner, teacher and budget) and each robot's
+    teacher spec, seeded from
+    ``spec.seed`` alone: the task, robot 0's learner and robot 0's teacher draw from the
+    first three streams spawned from the seed, robot i's learner and teacher from the
+    next two each (so a one-robot run draws exactly what it always did)."""
     spec.validate()
     task_cls = load_task(spec.task)
-    teacher_spec = parse_teacher(spec.teacher)
     root = np.random.default_rng(spec.seed)
-    task_rng, learner_rng, teacher_rng = root.spawn(3)
+    task_rng, *robot_rngs = root.spawn(3)
     task = task_cls(task_rng, **spec.task_options)
+    names = [robot.name for robot in task.robots]
+    teacher_specs = parse_teachers(spec.teacher, names)
+    for _ in names[1:]:
+        robot_rngs += root.spawn(2)
     try:
         config = XCSConfig().replace(**{**task_cls.xcs_defaults, **spec.xcs})
     except ConfigError as exc:
         raise ConfigError(f"{exc} (set with --xcs NAME=VALUE)") from None
-    xcs = XCS(config, n_actions=task.n_actions, n_bits=task.n_bits, seed=learner_rng,
-              coverer=COVERINGS[spec.covering]())
-    teacher = teacher_spec.build(task, teacher_rng)
     # A taught move is taken to be worth the task's top reward until its payoff says
     # otherwise (measured on Woods2: see the README's teaching defaults).
     taught_prediction = spec.taught_prediction
     if taught_prediction is None:
         taught_prediction = getattr(task, "reward_scale", None)
-    session = Session(
-        xcs, teacher,
-        trigger=make_trigger(spec.trigger),
-        budget=TeachingBudget(spec.teachings, spec.steps_per_teaching),
-        rules=RuleGeneration(spec.taught_condition, taught_prediction, spec.taught_error, spec.taught_fitness),
-        reward_scale=getattr(task, "reward_scale", 1.0),
-    )
-    return task, xcs, session
+    sessions = []
+    for i, robot in enumerate(task.robots):
+        learner_rng, teacher_rng = robot_rngs[2 * i], robot_rngs[2 * i + 1]
+        xcs = XCS(config, n_actions=robot.n_actions, n_bits=robot.n_bits, seed=learner_rng,
+                  coverer=COVERINGS[spec.covering]())
+        teacher = teacher_specs[i].build(task, teacher_rng, robot=i)
+        sessions.append(Session(
+            xcs, teacher,
+            trigger=make_trigger(spec.trigger),
+            budget=TeachingBudget(spec.teachings, spec.steps_per_teaching),
+            rules=RuleGeneration(spec.taught_condition, taught_prediction, spec.taught_error, spec.taught_fitness),
+            reward_scale=getattr(task, "reward_scale", 1.0),
+        ))
+    return task, sessions, [t.text for t in teacher_specs]
 
 
-def run_problem(task, session: Session, explore: bool, recorder: Recorder | None = None,
-                clock: dict | None = None):
-    """One problem from reset to its end; returns the session's figures and whether the goal was reached.
-
-    With an active ``recorder``, every step is also handed to it (``clock`` counts the
-    run's steps and problems for its timelines); without one, nothing is built for it.
-    """
-    session.begin_problem(explore)
-    ts = task.reset()
-    world = task.world() if session.teacher is not None and session.teacher.sees == "world" else None
-    recording = recorder is not None and recorder.active
-    while True:
-        obs = ts.observation[0]
-        action = session.step(obs.bits, obs.readings, world)
-        ts = task.step((action,))
-        terminal = ts.last() and ts.discount == 0.0
-        if recording:
-            _record(recorder, task, session, obs, action, float(ts.reward[0]), explore, clock)
-        session.reward(ts.reward[0], terminal)
-        if ts.last():
-            return session.end_problem(terminal), terminal
+BASE_COLUMNS = ("run_id", "task", "teacher", "seed", "robot", "robot_teacher", "problem", "mode", "steps", "reward",
+                "system_error", "macro_size", "micro_size", "teachings", "taught_steps", "rules_inserted",
+                "rules_incremented", "goal")
 
 
-def _record(recorder: Recorder, task, session: Session, obs, action: int, reward: float, explore: bool,
-            clock: dict) -> None:
-    """Hand the recorder this step (it copies what it keeps, and formats and sends many steps at once)."""
-    xcs = session.xcs
-    step = xcs.last
-    pop = xcs.pop
-    match = step.match_set
-    if pop.version != step.version:  # classifiers deleted since the match set was formed
-        match = match[pop.id[match] == step.match_ids]
-    rules = MatchSet(pop, match)  # the recorder copies it at once
-    clock["step"] += 1
-    interval = recorder.image_interval
-    image = task.image() if interval and task.has_camera and clock["step"] % interval == 0 else None
-    events = list(session.events)
-    alarm = task.alarm()
-    if alarm:
-        events.append(alarm)
-    recorder.step(StepRecord(0, clock["step"], clock["problem"], "explore" if explore else "exploit",
-                             clock["step"] * clock["dt"], obs.bits, task.bit_names, obs.readings, rules,
-                             step.prediction_array, action, task.action_names[action], step.chosen_by, reward,
-                             task.pose(), image, events, task.rays()))
-
-
-def _protocol(spec: RunSpec, task, xcs, session: Session, recorder: Recorder, progress) -> dict[str, list]:
-    """The explore/exploit problem pairs of a run: the tidy table's columns."""
-    clock = {"step": 0, "problem": 0, "dt": getattr(getattr(task, "sim", None), "control_dt", 1.0)}
-    names = ("run_id", "task", "teacher", "seed", "problem", "mode", "steps", "reward", "system_error",
-             "macro_size", "micro_size", "teachings", "taught_steps", "rules_inserted", "rules_incremented",
-             "goal")
+def _protocol(spec: RunSpec, task: Task, sessions: list[Session], teachers: list[str], driver: Driver,
+              progress) -> dict[str, list]:
+    """The explore/exploit problem pairs of a run: the tidy table's columns, one row per
+    problem per robot."""
+    names = list(BASE_COLUMNS)
+    robots = task.robots
+    groups = [g for g in ("team", "role") if any(getattr(r, g) for r in robots)]  # as the task declares
+    names[5:5] = groups
     columns: dict[str, list] = {name: [] for name in names}
     metric_names: list[str] = []
+    recorder = driver.recorder
     for problem in range(1, spec.problems + 1):
-        clock["problem"] = problem
         for mode in ("explore", "exploit"):
-            stats, goal = run_problem(task, session, explore=(mode == "explore"), recorder=recorder, clock=clock)
-            row = (spec.run_id, spec.task, spec.teacher, spec.seed, problem, mode, stats.steps, stats.reward,
-                   stats.system_error, xcs.pop.macro_size, xcs.pop.micro_size, session.teachings,
-                   session.taught_steps, stats.rules_inserted, stats.rules_incremented, goal)
-            for name, value in zip(names, row):
-                columns[name].append(value)
-            metrics = task.problem_metrics()
-            if not metric_names:
-                metric_names = list(metrics)
+            outcome = driver.run_problem(explore=(mode == "explore"), problem=problem)
+            figures = {}
+            for i, (robot, session, teacher, stats) in enumerate(zip(robots, sessions, teachers, outcome.stats)):
+                pop = session.xcs.pop
+                row = {"run_id": spec.run_id, "task": spec.task, "teacher": spec.teacher, "seed": spec.seed,
+                       "robot": robot.name, "team": robot.team, "role": robot.role,
+                       "robot_teacher": teacher, "problem": problem, "mode": mode,
+                       "steps": stats.steps, "reward": stats.reward, "system_error": stats.system_error,
+                       "macro_size": pop.macro_size, "micro_size": pop.micro_size, "teachings": session.teachings,
+                       "taught_steps": session.taught_steps, "rules_inserted": stats.rules_inserted,
+                       "rules_incremented": stats.rules_incremented, "goal": outcome.goal}
+                for name in names:
+                    columns[name].append(row[name])
+                metrics = task.problem_metrics(i)
+                if not metric_names:
+                    metric_names = list(metrics)
+                    for name in metric_names:
+                        columns[name] = []
                 for name in metric_names:
-                    columns[name] = []
-            for name in metric_names:
-                columns[name].append(metrics.get(name, float("nan")))
+                    columns[name].append(metrics.get(name, float("nan")))
+                if recorder.active:
+                    figures[robot.name] = {"steps": stats.steps, "reward": stats.reward,
+                                           "system_error": stats.system_error, "macro_size": pop.macro_size,
+                                           "micro_size": pop.micro_size, "teachings": session.teachings, **metrics}
             if recorder.active:
-                recorder.end_problem(problem, mode, {"steps": stats.steps, "reward": stats.reward,
-                                                     "system_error": stats.system_error,
-                                                     "macro_size": xcs.pop.macro_size,
-                                                     "micro_size": xcs.pop.micro_size,
-                                                     "teachings": session.teachings, **metrics})
+                recorder.end_problem(problem, mode, figures)
         if progress is not None:
             progress(problem)
     return columns
 
 
+def make_recorder(out: Path | None, record: bool, live: str | None, image_interval: int) -> Recorder:
+    """The run's recorder: the rerun recorder writing ``out``/run.rrd and/or streaming live, or
+    the one that does nothing."""
+    if not record and live is None:
+        return Recorder()
+    if record and out is None:
+        raise ConfigError("--record needs --out: the recording is written beside the results")
+    from ics_lab.display.rerun import RerunRecorder
+
+    return RerunRecorder(Path(out) / "run.rrd" if record else None, image_interval=image_interval, live=live)
+
+
 def run(spec: RunSpec, out: str | Path | None = None, progress=None, overwrite: bool = False,
-        record: bool = False, image_interval: int = DEFAULT_IMAGE_INTERVAL) -> RunResult:
-    """Run the protocol; with ``out``, write results.parquet/.csv, population.npz and run.json there.
+        record: bool = False, image_interval: int = DEFAULT_IMAGE_INTERVAL, live: str | None = None,
+        realtime: float | None = None, announce=None) -> RunResult:
+    """Run the protocol; with ``out``, write results.parquet/.csv, the populations and run.json there.
 
     A folder that already holds results is refused unless ``overwrite``; it is checked
     before the run starts, so a bad folder costs nothing. ``record`` also writes
-    ``run.rrd`` there for the rerun viewer (camera frames every ``image_interval`` steps).
+    ``run.rrd`` there for the rerun viewer (camera frames every ``image_interval`` steps);
+    ``live`` streams the same recording to a viewer (see ``RerunRecorder``), and
+    ``announce`` is told where to point one. ``realtime`` paces the loop to the wall clock
+    (``realtime`` simulated seconds per second).
     """
-    task, xcs, session = build(spec)
+    task, sessions, teachers = build(spec)
+    pacer = Pacer(realtime) if realtime is not None else None
     if out is not None:
         claim_output(Path(out), overwrite)
-    recorder: Recorder = Recorder()
-    if record:
-        if out is None:
-            raise ConfigError("--record needs --out: the recording is written beside the results")
-        from ics_lab.display.rerun import RerunRecorder
-
-        recorder = RerunRecorder(Path(out) / "run.rrd", image_interval=image_interval)
+    recorder = make_recorder(None if out is None else Path(out), record, live, image_interval)
+    if announce is not None and getattr(recorder, "live_url", None):
+        announce(recorder.live_url)
+    driver = Driver(task, sessions, recorder, pacer)
     start = time.perf_counter()
     try:
-        recorder.begin_run(task, spec)
-        columns = _protocol(spec, task, xcs, session, recorder, progress)
+        with contextlib.ExitStack() as stack:
+            for session in sessions:
+                if session.teacher is not None:
+                    stack.enter_context(session.teacher)
+            recorder.begin_run(task, spec)
+            columns = _protocol(spec, task, sessions, teachers, driver, progress)
     except BaseException as exc:  # a failed or interrupted run keeps its recording, ending with the reason
         recorder.fail(f"run stopped: {type(exc).__name__}: {exc}")
+        task.close()
         raise
     seconds = time.perf_counter() - start
     recorder.close()
-    result = RunResult(spec, columns, xcs, seconds, tuple(task.summary_metrics))
+    task.close()
+    result = RunResult(spec, columns, [s.xcs for s in sessions], seconds, tuple(task.summary_metrics),
+                       tuple(r.name for r in task.robots), pacer)
     if out is not None:
-        save_run(result, Path(out), task)
+        save_run(result, Path(out), task, teachers)
         if not record:  # a recording left by the run this one replaced would show the wrong run
             (Path(out) / "run.rrd").unlink(missing_ok=True)
     return result
 
 
-def save_run(result: RunResult, out: Path, task) -> None:
+def population_files(robots: tuple[str, ...] | list[str]) -> list[str]:
+    """A run's population file names: population.npz for one robot, population-NAME.npz each for several."""
+    return ["population.npz"] if len(robots) == 1 else [f"population-{name}.npz" for name in robots]
+
+
+def save_run(result: RunResult, out: Path, task: Task, teachers: list[str]) -> None:
     """Write the run's files; run.json goes last, so its presence means the run is complete."""
     out.mkdir(parents=True, exist_ok=True)
     (out / "run.json").unlink(missing_ok=True)
     write_table(result.columns, out / "results")
-    result.xcs.save(out / "population.npz")
+    files = population_files(result.robots)
+    for stale in out.glob("population*.npz"):  # the populations of a run this one replaces
+        if stale.name not in files:
+            stale.unlink()
+    for learner, name in zip(result.learners, files):
+        learner.save(out / name)
     options = {name: result.spec.task_options.get(name, spec.default) for name, spec in task.options.items()}
     meta = {
         "ics_lab_version": ics_lab.__version__,
         "spec": asdict(result.spec),
         "task_options": options,  # every option of the task, defaults included
         "run_id": result.spec.run_id,
-        "xcs_config": result.xcs.config.to_dict(),
+        "robots": [{"name": robot.name, "team": robot.team, "role": robot.role, "teacher": teacher,
+                    "population": name, "bits": list(robot.bit_names), "actions": list(robot.action_names)}
+                   for robot, teacher, name in zip(task.robots, teachers, files)],
+        "xcs_config": result.learners[0].config.to_dict(),
         "seconds": round(result.seconds, 3),
     }
+    if result.pacer is not None:
+        meta["realtime"] = {"factor": result.pacer.factor, "lag_mean_s": result.pacer.lag_sum / max(result.pacer.steps, 1),
+                            "lag_max_s": result.pacer.lag_max, "late_steps": result.pacer.late_steps}
     write_text_atomic(out / "run.json", json.dumps(meta, indent=2) + "\n")
-

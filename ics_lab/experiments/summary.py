@@ -48,34 +48,57 @@ def mean_interval(samples: np.ndarray, level: float = 0.95) -> tuple[float, floa
     return mean, mean - half, mean + half
 
 
-def curves(table: pa.Table, metric: str, window: int = WINDOW) -> dict[str, np.ndarray]:
-    """Per teacher, a (runs x exploit problems) array of the metric's moving average."""
+def unit_labels(table: pa.Table, group_by: str = "robot") -> list[str]:
+    """What a summary row stands for, per table row: the teacher, and in a table of
+    several robots the robot (or its ``group_by`` column: role, team) beside it."""
+    teachers = table["teacher"].to_pylist()
+    column = group_by if group_by in table.column_names else "robot"
+    if column not in table.column_names:
+        return teachers
+    groups = table[column].to_pylist()
+    if len(set(groups)) < 2:
+        return teachers
+    return [f"{teacher} {group}" for teacher, group in zip(teachers, groups)]
+
+
+def series_keys(table: pa.Table) -> list:
+    """Per table row, the series it belongs to: one run's robot."""
+    run_ids = table["run_id"].to_pylist()
+    if "robot" not in table.column_names:
+        return run_ids
+    return list(zip(run_ids, table["robot"].to_pylist()))
+
+
+def curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: str = "robot") -> dict[str, np.ndarray]:
+    """Per teacher (and robot, in a table of several), a (runs x exploit problems) array of
+    the metric's moving average."""
     exploit = table.filter(pc.equal(table["mode"], "exploit"))
     out: dict[str, np.ndarray] = {}
-    teachers = exploit["teacher"].to_pylist()
-    run_ids = exploit["run_id"].to_pylist()
+    units = unit_labels(exploit, group_by)
+    keys = series_keys(exploit)
     values = exploit[metric].to_numpy(zero_copy_only=False).astype(float)
     problems = exploit["problem"].to_numpy()
-    for teacher in dict.fromkeys(teachers):
-        rows = [i for i, t in enumerate(teachers) if t == teacher]
-        by_run: dict[str, list[int]] = {}
-        for i in rows:
-            by_run.setdefault(run_ids[i], []).append(i)
+    for unit in dict.fromkeys(units):
+        by_run: dict = {}
+        for i, u in enumerate(units):
+            if u == unit:
+                by_run.setdefault(keys[i], []).append(i)
         series = []
         for idx in by_run.values():
             order = np.argsort(problems[idx])
             series.append(moving_average(values[np.array(idx)[order]], window))
         length = min(len(s) for s in series)
-        out[teacher] = np.array([s[:length] for s in series])
+        out[unit] = np.array([s[:length] for s in series])
     return out
 
 
 def summarize(table: pa.Table, metrics=("steps", "system_error"), milestones=MILESTONES,
-              window: int = WINDOW) -> list[dict]:
-    """One row per (teacher, metric, milestone): runs, mean, 95% interval."""
+              window: int = WINDOW, group_by: str = "robot") -> list[dict]:
+    """One row per (teacher, metric, milestone): runs, mean, 95% interval (per robot, or
+    per ``group_by`` group, in a table of several robots)."""
     rows = []
     for metric in metrics:
-        for teacher, curve in curves(table, metric, window).items():
+        for teacher, curve in curves(table, metric, window, group_by).items():
             for k in milestones:
                 if k > curve.shape[1]:
                     continue
@@ -106,13 +129,14 @@ def format_final(table: pa.Table, last: int = 1000, metric: str = "steps") -> st
 def format_summary(rows: list[dict]) -> str:
     """The summary as an aligned text table: one line per teacher and metric, milestones across."""
     milestones = sorted({r["problem"] for r in rows})
+    width = max([16] + [len(r["teacher"]) + 2 for r in rows])
     lines = []
     for metric in dict.fromkeys(r["metric"] for r in rows):
         fmt = "{:.4f}" if metric == "system_error" else "{:.2f}"
         head = (f"{metric} (at k: the mean over exploit problems k-{WINDOW - 1}..k, 1..k for k < {WINDOW}; "
                 "95% Student-t interval over runs)")
         lines.append(head)
-        lines.append(f"  {'teacher':<16}{'runs':>5}" + "".join(f"{'k=' + str(k):>26}" for k in milestones))
+        lines.append(f"  {'teacher':<{width}}{'runs':>5}" + "".join(f"{'k=' + str(k):>26}" for k in milestones))
         for teacher in dict.fromkeys(r["teacher"] for r in rows if r["metric"] == metric):
             cells = {r["problem"]: r for r in rows if r["metric"] == metric and r["teacher"] == teacher}
             runs = next(iter(cells.values()))["runs"]
@@ -126,6 +150,6 @@ def format_summary(rows: list[dict]) -> str:
                 else:
                     cell = f"{fmt.format(r['mean'])} [{fmt.format(r['ci_low'])}, {fmt.format(r['ci_high'])}]"
                 text += f"{cell:>26}"
-            lines.append(f"  {teacher:<16}{runs:>5}{text}")
+            lines.append(f"  {teacher:<{width}}{runs:>5}{text}")
         lines.append("")
     return "\n".join(lines).rstrip() + "\n"

@@ -5,7 +5,8 @@ a grid there is one setting. The output folder holds:
 
 - ``sweep.json``: what the sweep is; written first. A folder holding another sweep
   (or a single run's results) is refused, so nothing there is lost.
-- ``runs/<name>/``: each run's files (``results.parquet``/``.csv``, ``population.npz``,
+- ``runs/<name>/``: each run's files (``results.parquet``/``.csv``, ``population.npz``
+  (one ``population-ROBOT.npz`` per robot in a run of several),
   ``run.rrd`` when recorded, and ``run.json`` last: its presence marks a finished run).
   Running the same sweep again keeps the finished runs and redoes the others.
 - ``results.parquet``/``.csv``: every run's rows with the option columns;
@@ -291,7 +292,10 @@ def finished(folder: Path, job: Job) -> bool:
         return False
     if meta.get("ics_lab_version") != ics_lab.__version__:  # another version's numbers: redo, do not mix
         return False
-    needed = ["results.parquet", "population.npz"] + (["run.rrd"] if job.record else [])
+    populations = [robot.get("population") for robot in meta.get("robots", [])]
+    if not populations or not all(populations):
+        return False
+    needed = ["results.parquet", *populations] + (["run.rrd"] if job.record else [])
     return all((folder / name).is_file() for name in needed)
 
 

@@ -14,8 +14,6 @@ the task's reward scale.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
-
 import numpy as np
 
 from ics_lab.ics.rgc import RuleGeneration
@@ -38,7 +36,11 @@ class ProblemStats:
 
 
 class Session:
-    """One robot's learner with its teacher; see the module docstring."""
+    """One robot's learner with its teacher; see the module docstring.
+
+    The driver (``ics_lab.experiments.driver``) calls ``begin_problem``, then ``step``
+    and ``reward`` at every step, and ``end_problem``; a run has one session per robot.
+    """
 
     def __init__(
         self,
@@ -49,7 +51,6 @@ class Session:
         budget: TeachingBudget | None = None,
         rules: RuleGeneration | None = None,
         reward_scale: float = 1.0,
-        robot: int = 0,
     ) -> None:
         self.xcs = xcs
         self.teacher = teacher if teacher is not None and teacher.teaches else None
@@ -57,7 +58,6 @@ class Session:
         self.budget = budget if budget is not None else TeachingBudget()
         self.rules = rules if rules is not None else RuleGeneration()
         self.reward_scale = float(reward_scale)
-        self.robot = robot
         self.teachings = 0  # teachings started so far, over all problems
         self.taught_steps = 0
         self.chosen_by = ""  # who chose the last action (XCS Step.chosen_by: teacher, learner, explore, ...)
@@ -98,16 +98,15 @@ class Session:
             return True
         return False
 
-    def step(self, bits: np.ndarray, readings: Any = None, world: Any = None) -> int:
-        """Choose this step's action (the teacher's, or the learner's)."""
+    def step(self, view: View) -> int:
+        """Choose this step's action (the teacher's, or the learner's) for the robot's view."""
         xcs = self.xcs
+        bits = view.bits
         action = None
         self._new_teaching = False
         self.events = []
         teaching_before = self._teaching_left > 0
         if self._may_teach(bits):
-            view = View(self.robot, bits, readings, world if self.teacher.sees == "world" else None,
-                        self._stats.steps)
             action = self.teacher.advise(view)
             self._teaching_left -= 1
             if action is None and self._new_teaching:

@@ -193,6 +193,17 @@ class World:
         x, y, _ = self.pose(robot)
         return min(w.distance(x, y) for w in self.walls) - BODY_RADIUS
 
+    def robot_gaps(self) -> np.ndarray:
+        """The gaps between the robots' bodies, (n, n) in metres (infinite on the diagonal)."""
+        xy = np.array([self.data.qpos[q:q + 2] for q in self._qpos])
+        gaps = np.hypot(*(xy[:, None, :] - xy[None, :, :]).transpose(2, 0, 1)) - 2 * BODY_RADIUS
+        np.fill_diagonal(gaps, np.inf)
+        return gaps
+
+    @property
+    def n_robots(self) -> int:
+        return len(self.robots)
+
     # -- stepping -----------------------------------------------------------------
 
     def step(self, wheel_speeds: list[tuple[float, float]]) -> None:

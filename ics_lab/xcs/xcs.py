@@ -21,6 +21,7 @@ import numpy as np
 
 from ics_lab.errors import ConfigError, InputError, UsageError
 from ics_lab.xcs.config import XCSConfig
+from ics_lab.xcs.rules import MatchSetView
 from ics_lab.xcs.population import ACTION_SET_SIZE, ERROR, FITNESS, PREDICTION, Population, bits_to_int, int_to_words
 
 _ENCODE_CACHE_LIMIT = 1 << 16
@@ -379,6 +380,18 @@ class XCS:
         _, words = self.encode(bits)
         match_set = self.pop.match(words)
         return self._prediction_array(match_set, self.pop.action[match_set])
+
+    def match_set_view(self) -> MatchSetView:
+        """The match set of the last act() or teach(), as the population holds it now (rules
+        deleted since the step are left out): for recorders, valid until the next change of
+        the population (the step's reward)."""
+        step = self.last
+        if step is None:
+            raise UsageError("match_set_view() needs a step first: call act() or teach()")
+        rows = step.match_set
+        if self.pop.version != step.version:  # classifiers deleted since the match set was formed
+            rows = rows[self.pop.id[rows] == step.match_ids]
+        return MatchSetView(self.pop, rows)
 
     def match_set(self, bits: object) -> np.ndarray:
         """Slots of the classifiers matching an input, without covering."""

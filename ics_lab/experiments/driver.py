@@ -1,0 +1,212 @@
+"""The one rollout loop: a task with N robots, one controller per robot.
+
+Every rollout of the workbench runs here: the problems of a run (a ``Session`` per
+robot: its learner, teacher and budget), greedy evaluation of policies and the
+sampling of sensor states (a ``Policy`` per robot: a teacher's advice or random
+actions). One step:
+
+1. each robot's controller is shown its ``View`` (its bits and observation, the world
+   if its teacher sees it, the step, the task's proximity alarm) and chooses an action;
+2. the recorder, if active, is handed one ``StepRecord`` per robot, every field from
+   this same state (bits, match set, pose, rays, image, alarm);
+3. the task steps with one action per robot; each controller gets its robot's reward,
+   and the recorder the rewards;
+4. with a ``Pacer``, the loop waits for the wall clock (``--realtime``).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Protocol, Sequence
+
+import numpy as np
+
+from ics_lab.display.records import Recorder, StepRecord
+from ics_lab.errors import ConfigError
+from ics_lab.ics.session import ProblemStats
+from ics_lab.task import Task
+from ics_lab.teacher import Teacher, View
+
+
+class Controller(Protocol):
+    """What drives one robot: a Session (learner and teacher) or a Policy (no learner)."""
+
+    teacher: Teacher | None
+
+    def begin_problem(self, explore: bool) -> None: ...
+
+    def step(self, view: View) -> int: ...
+
+    def reward(self, r: float, terminal: bool) -> None: ...
+
+    def end_problem(self, terminal: bool) -> ProblemStats: ...
+
+
+class Policy:
+    """A controller without a learner: the teacher's advice, and a random action where it
+    has none (or always, without a teacher). ``seen`` keeps the bits it was shown when
+    ``keep_states`` is set (the sampling of sensor states); ``use_teacher`` may be turned
+    off between problems."""
+
+    def __init__(self, teacher: Teacher | None, rng: np.random.Generator, n_actions: int,
+                 keep_states: bool = False) -> None:
+        self.teacher = teacher
+        self.rng = rng
+        self.n_actions = n_actions
+        self.use_teacher = True
+        self.seen: list[np.ndarray] | None = [] if keep_states else None
+        self._stats = ProblemStats()
+
+    def begin_problem(self, explore: bool) -> None:
+        self._stats = ProblemStats()
+        if self.teacher is not None:
+            self.teacher.reset()
+
+    def step(self, view: View) -> int:
+        if self.seen is not None:
+            self.seen.append(np.array(view.bits))
+        action = None
+        if self.use_teacher and self.teacher is not None and self.teacher.teaches:
+            action = self.teacher.advise(view)
+        return int(self.rng.integers(self.n_actions)) if action is None else action
+
+    def reward(self, r: float, terminal: bool) -> None:
+        self._stats.steps += 1
+        self._stats.reward += float(r)
+
+    def end_problem(self, terminal: bool) -> ProblemStats:
+        return self._stats
+
+
+class Pacer:
+    """Paces a loop to the wall clock: ``factor`` simulated seconds per wall second (1.0: real
+    time, 0.5: half speed, 4: four times faster). Measures the lag, how late each step was
+    ready against its due time (0 while the loop keeps up)."""
+
+    def __init__(self, factor: float, clock=time.perf_counter, sleep=time.sleep) -> None:
+        if not factor > 0:
+            raise ConfigError(f"--realtime {factor}: give a speed factor > 0 (1 is real time, 0.5 half speed)")
+        self.factor = float(factor)
+        self._clock, self._sleep = clock, sleep
+        self._start: float | None = None
+        self.simulated = 0.0
+        self.steps = 0
+        self.lag_sum = 0.0
+        self.lag_max = 0.0
+        self.late_steps = 0
+
+    def wait(self, dt: float) -> None:
+        """Called after each step of ``dt`` simulated seconds: sleep until it is due."""
+        now = self._clock()
+        if self._start is None:
+            self._start = now - dt / self.factor  # the first step was due one step after the start
+        self.simulated += dt
+        self.steps += 1
+        due = self._start + self.simulated / self.factor
+        if now < due:
+            self._sleep(due - now)
+            return
+        lag = now - due
+        self.lag_sum += lag
+        self.lag_max = max(self.lag_max, lag)
+        self.late_steps += lag > 0.0
+
+    def pause(self) -> None:
+        """Forget the schedule (between problems, or after a pause): the next step starts a new one."""
+        self._start = None
+        self.simulated = 0.0
+
+    def summary(self) -> str:
+        if not self.steps:
+            return f"real time x{self.factor:g}: no steps"
+        mean = self.lag_sum / self.steps
+        return (f"real time x{self.factor:g}: {self.steps} steps, {self.late_steps} late; lag behind the "
+                f"wall clock mean {1000 * mean:.2f} ms, max {1000 * self.lag_max:.1f} ms")
+
+
+@dataclass
+class Clock:
+    """The run's timelines for the recorder: global step, problem, simulated time."""
+
+    step: int = 0
+    problem: int = 0
+    sim_time: float = 0.0
+
+
+@dataclass
+class Outcome:
+    """One problem: its length, whether it ended at its goal, and each robot's figures."""
+
+    steps: int
+    goal: bool
+    stats: list[ProblemStats]
+
+
+class Driver:
+    """Runs problems of ``task`` with one controller per robot; see the module docstring."""
+
+    def __init__(self, task: Task, controllers: Sequence[Controller], recorder: Recorder | None = None,
+                 pacer: Pacer | None = None) -> None:
+        if len(controllers) != task.n_robots:
+            raise ConfigError(f"task {task.name!r} has {task.n_robots} robots but {len(controllers)} controllers "
+                              "were given: one per robot")
+        self.task = task
+        self.controllers = list(controllers)
+        self.recorder = recorder if recorder is not None else Recorder()
+        self.pacer = pacer
+        self.clock = Clock()
+
+    def run_problem(self, explore: bool, problem: int = 0) -> Outcome:
+        """One problem from reset to its end (``problem`` numbers it on the recorder's timeline)."""
+        task, controllers, recorder, pacer = self.task, self.controllers, self.recorder, self.pacer
+        clock = self.clock
+        clock.problem = problem
+        robots = range(len(controllers))
+        for c in controllers:
+            c.begin_problem(explore)
+        ts = task.reset()
+        worlds = [task.world(i) if c.teacher is not None and c.teacher.sees == "world" else None
+                  for i, c in enumerate(controllers)]
+        recording = recorder.active
+        mode = "explore" if explore else "exploit"
+        dt = task.control_dt
+        steps = 0
+        if pacer is not None:
+            pacer.pause()
+        while True:
+            observations = ts.observation
+            views = [View(i, observations[i]["bits"], observations[i], worlds[i], steps, task.alarm(i)) for i in robots]
+            actions = [c.step(v) for c, v in zip(controllers, views)]
+            clock.step += 1
+            if recording:
+                for i in robots:
+                    self._record(i, views[i], actions[i], mode)
+            ts = task.step(actions)
+            steps += 1
+            clock.sim_time += dt
+            terminal = ts.step_type.last() and ts.discount == 0.0
+            rewards = ts.reward
+            if recording:
+                recorder.rewards(rewards)
+            for c, r in zip(controllers, rewards):
+                c.reward(r, terminal)
+            if pacer is not None:
+                pacer.wait(dt)
+            if ts.step_type.last():
+                return Outcome(steps, terminal, [c.end_problem(terminal) for c in controllers])
+
+    def _record(self, i: int, view: View, action: int, mode: str) -> None:
+        """Hand the recorder robot i's step in the state the action was chosen in (it copies what it keeps)."""
+        task, clock, session = self.task, self.clock, self.controllers[i]
+        xcs = session.xcs
+        interval = self.recorder.image_interval
+        image = task.image(i) if interval and task.has_camera and clock.step % interval == 0 else None
+        events = list(session.events)
+        if view.alarm:
+            events.append(view.alarm)
+        step = xcs.last
+        self.recorder.step(StepRecord(
+            i, clock.step, clock.problem, mode, clock.sim_time, view.bits, view.observation, xcs.match_set_view(),
+            step.prediction_array, action, task.robots[i].action_names[action], step.chosen_by,
+            task.pose(i), image, events, task.rays(i)))

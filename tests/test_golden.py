@@ -1,0 +1,69 @@
+"""Old results unchanged: one-robot runs give, bit for bit, the numbers of the single-robot
+loop that came before the multi-robot one (tables, populations, evaluations and sampled
+states taken with that code: tests/data/before_multi_robot_loop.json)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ics_lab.experiments.evaluate import compare_populations, evaluate, sample_states
+from ics_lab.experiments.run import RunSpec, run
+
+DATA = json.loads((Path(__file__).parent / "data" / "before_multi_robot_loop.json").read_text())
+RUNS = [name for name, entry in DATA.items() if isinstance(entry, dict) and "columns" in entry]
+
+
+def _digest(xcs) -> str:
+    """The population digest the data was taken with: every column of the printable table."""
+    columns = xcs.population.columns()
+    digest = hashlib.sha256()
+    for name in sorted(columns):
+        column = columns[name]
+        digest.update(np.asarray(column).astype(str).tobytes() if column.dtype == object
+                      else np.ascontiguousarray(column).tobytes())
+    return digest.hexdigest()
+
+
+def _equal(old: list, new: list) -> bool:
+    old, new = np.asarray(old), np.asarray(new)
+    if old.dtype.kind == "f" or new.dtype.kind == "f":
+        return np.array_equal(old.astype(float), new.astype(float), equal_nan=True)
+    return old.tolist() == new.tolist()
+
+
+@pytest.mark.parametrize("name", RUNS)
+def test_one_robot_runs_give_the_old_numbers(name):
+    entry = DATA[name]
+    result = run(RunSpec(**entry["spec"]))
+    for column, values in entry["columns"].items():
+        assert _equal(values, result.columns[column]), (name, column)
+    assert set(result.columns["robot"]) == {"robot0"}
+    assert _digest(result.xcs) == entry["population_sha256"]
+
+
+def test_evaluations_and_sampled_states_are_the_old_ones(tmp_path):
+    robot = RunSpec("wall_follow", task_options={"episode_steps": 60})
+    for policy, figures in DATA["evaluate"].items():
+        got = evaluate(robot, policy, episodes=2, seed=11)["robot0"]
+        assert {k: got[k] for k in figures} == figures, policy
+    states = [s.tolist() for s in sample_states(robot, episodes=2, seed=3)[::7]]
+    assert states == DATA["sample_states"]
+    woods2 = RunSpec("woods2")
+    for policy, figures in DATA["evaluate_woods2"].items():
+        assert evaluate(woods2, policy, episodes=3, seed=4)["robot0"] == figures, policy
+    specs = {name: RunSpec(**DATA[name]["spec"]) for name in ("woods2-oracle", "woods2-none")}
+    run(specs["woods2-oracle"], tmp_path / "a")
+    run(specs["woods2-none"], tmp_path / "b")
+    assert evaluate(woods2, str(tmp_path / "a"), episodes=5, seed=9)["robot0"] == DATA["evaluate_population"]
+    n, matrix = compare_populations(woods2, [str(tmp_path / "a"), str(tmp_path / "b")], episodes=2)
+    assert {"states": n, "matrix": matrix.tolist()} == DATA["agree"]
+    wall = RunSpec("wall_follow", "wall_follower", seed=1, problems=2, teachings=20, steps_per_teaching=10,
+                   task_options={"episode_steps": 60})
+    run(wall, tmp_path / "c")
+    got = evaluate(robot, str(tmp_path / "c"), episodes=2, seed=5)["robot0"]
+    assert {k: got[k] for k in DATA["evaluate_population_wall"]} == DATA["evaluate_population_wall"]
