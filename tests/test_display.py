@@ -46,7 +46,7 @@ def test_woods2_recording_has_every_entity_per_step(woods2_recording):
     rec, result = woods2_recording
     steps = sum(result.columns["steps"])
     for entity in ("/robot0/rules/match_set", "/robot0/decision", "/robot0/bits", "/world/robot0",
-                   "/plots/robot0/reward", "/robot0/rules/prediction_array"):
+                   "/plots/reward/robot0", "/robot0/rules/prediction_array"):
         assert rec.rows[entity] == steps, entity
     assert rec.rows["/world/grid"] == 1 and rec.rows["/robot0/bit_names"] == 1  # static
     assert rec.rows["/world/path/robot0"] == steps  # the trail: a position per step
@@ -54,10 +54,10 @@ def test_woods2_recording_has_every_entity_per_step(woods2_recording):
     for mode in ("explore", "exploit"):
         for name in PER_PROBLEM:  # one point per problem where the figure is defined (not NaN)
             defined = [v for v, m in zip(result.columns[name], result.columns["mode"]) if m == mode and v == v]
-            assert rec.rows[f"/plots/{mode}/{name}"] == len(defined) > 0, (mode, name)
+            assert rec.rows[f"/plots/{mode}/robot0/{name}"] == len(defined) > 0, (mode, name)
     exploit_steps = [s for s, m in zip(result.columns["steps"], result.columns["mode"]) if m == "exploit"]
-    assert [v[0] for v in rec.values("/plots/exploit/steps", "Scalars:scalars", order_by="problem")] == exploit_steps
-    assert [v[0] for v in rec.values("/plots/explore/teachings", "Scalars:scalars", order_by="problem")] == \
+    assert [v[0] for v in rec.values("/plots/exploit/robot0/steps", "Scalars:scalars", order_by="problem")] == exploit_steps
+    assert [v[0] for v in rec.values("/plots/explore/robot0/teachings", "Scalars:scalars", order_by="problem")] == \
         [t for t, m in zip(result.columns["teachings"], result.columns["mode"]) if m == "explore"]
     bits = rec.values("/robot0/bits", "bits")
     assert [len(b) for b in bits] == [24] * steps and {x for b in bits for x in b} <= {0, 1}
@@ -91,8 +91,6 @@ def test_woods2_match_sets_and_decisions_are_plausible(woods2_recording):
 def test_recorded_match_sets_are_the_learners_at_each_step(tmp_path, monkeypatch):
     """The recorder gathers rules straight from the population: each step's rows equal a
     copy taken at that step, across sends and grown rule columns."""
-    from ics_lab.xcs.population import condition_to_text, words_to_int
-
     monkeypatch.setattr(rerun_recorder, "FLUSH_STEPS", 5)
     seen = []
     step = rerun_recorder.RerunRecorder.step
@@ -113,7 +111,7 @@ def test_recorded_match_sets_are_the_learners_at_each_step(tmp_path, monkeypatch
             assert list(column[name][i]) == copy[name].tolist(), (i, name)
         for name in ("prediction", "error", "fitness"):
             assert np.array_equal(np.array(column[name][i], dtype=np.float32), copy[name].astype(np.float32))
-        texts = [condition_to_text(words_to_int(c), words_to_int(v), 24) for c, v in zip(copy["care"], copy["value"])]
+        texts = [bytes(row).decode() for row in copy["condition"]]
         assert list(column["condition"][i]) == texts
 
 
@@ -137,10 +135,32 @@ def test_robot_recording_has_rays_camera_and_blueprint(robot_recording):
         assert all(0.03 < math.hypot(o[0] - position[0][0], o[1] - position[0][1]) < 0.04 for o in origin)
     assert len({tuple(o[0]) for o in origins}) > steps // 2  # each step's own rays
     for name in ("in_band", "along_wall", "collisions", "perimeter"):  # the task's metrics, per problem
-        assert rec.rows[f"/plots/exploit/{name}"] == 1
-    assert rec.values("/plots/exploit/in_band", "Scalars:scalars", order_by="problem")[0][0] == \
+        assert rec.rows[f"/plots/exploit/robot0/{name}"] == 1
+    assert rec.values("/plots/exploit/robot0/in_band", "Scalars:scalars", order_by="problem")[0][0] == \
         pytest.approx(result.columns["in_band"][1])
     assert rec.blueprints, "the blueprint is sent once with the recording"
+
+
+def test_every_field_of_a_step_is_of_one_state(woods2_recording, robot_recording):
+    """The bits, the pose and the IR rays of a recorded step all belong to the state in which
+    its action was chosen (the pose of a Woods2 step is the cell its bits describe; the rays'
+    lengths of a robot step encode to its bits)."""
+    from ics_lab.plugins import load_task
+
+    rec, _ = woods2_recording
+    woods2 = load_task("woods2")(np.random.default_rng(0))
+    bits = rec.values("/robot0/bits", "bits")
+    cells = [(int(round(-y)), int(round(x))) for (x, y, _), in rec.values("/world/robot0", "Transform3D:translation")]
+    assert len(cells) == len(bits) > 50
+    assert all(woods2._observations[cell][0]["bits"].tolist() == list(b) for cell, b in zip(cells, bits))
+    rec, _ = robot_recording
+    task = load_task("wall_follow")(np.random.default_rng(0))
+    bits = rec.values("/robot0/bits", "bits")
+    vectors = rec.values("/world/ir/robot0", "Arrows3D:vectors")
+    assert len(vectors) == len(bits) == 80
+    for vector, b in zip(vectors, bits):
+        ranges = np.linalg.norm(np.array(vector), axis=1)
+        assert task.encoder.encode(ranges).tolist() == list(b)
 
 
 def test_default_image_interval(tmp_path):
@@ -173,7 +193,9 @@ def test_a_failed_run_keeps_its_recording_with_the_reason(tmp_path, monkeypatch)
     with pytest.raises(SimulationError):
         run(ROBOT, tmp_path, record=True)
     rec = Recording(tmp_path / "run.rrd")
-    assert rec.rows["/robot0/rules/match_set"] == 25
+    # 26 steps: the 26th was decided (and recorded in the state it was decided in) when the task failed
+    assert rec.rows["/robot0/rules/match_set"] == 26
+    assert math.isnan(rec.values("/plots/reward/robot0", "Scalars:scalars")[-1][0])  # it earned no reward
     assert rec.values("/robot0/events", "TextLog:text")[-1][0].startswith("run stopped: SimulationError: MuJoCo")
     assert not (tmp_path / "run.json").exists()  # the run itself is not complete
 

@@ -15,6 +15,7 @@ from ics_lab.teacher import Teacher, View
 from ics_lab.xcs import XCS, XCSConfig
 
 BITS = np.array([1, 0, 1, 1], dtype=np.uint8)
+VIEW = View(0, BITS, {"bits": BITS}, None, 0)
 
 
 def learner(**changes) -> XCS:
@@ -91,7 +92,7 @@ def test_budget_counts_teachings_and_steps():
     for _ in range(3):  # three problems of 4 steps each
         session.begin_problem(explore=True)
         for step in range(4):
-            session.step(BITS)
+            session.step(VIEW)
             session.reward(0.0, terminal=step == 3)
         session.end_problem(terminal=True)
     # Problem 1: a teaching of 3 steps, then a second one starts at step 4 and is cut by the
@@ -104,7 +105,7 @@ def test_no_teaching_in_exploit_problems():
     teacher = Scripted(None, np.random.default_rng(0))
     session = Session(xcs, teacher, trigger=AnyStep())
     session.begin_problem(explore=False)
-    session.step(BITS)
+    session.step(VIEW)
     session.reward(0.0, terminal=True)
     assert teacher.asked == 0 and session.teachings == 0
 
@@ -114,7 +115,7 @@ def test_teacher_none_means_learner_acts():
     teacher = Scripted(None, np.random.default_rng(0), answer=None)
     session = Session(xcs, teacher, trigger=AnyStep(), budget=TeachingBudget(teachings=5))
     session.begin_problem(explore=True)
-    session.step(BITS)
+    session.step(VIEW)
     assert session.chosen_by != "teacher" and session.teachings == 0  # a teaching starts only with advice
     session.reward(0.0, terminal=True)
 
@@ -123,7 +124,7 @@ def test_system_error_of_a_problem():
     xcs = learner(beta=1.0, gamma=0.5)
     session = Session(xcs, None, reward_scale=10.0)
     session.begin_problem(explore=True)
-    session.step(BITS)
+    session.step(VIEW)
     pa = xcs.last.prediction_array
     a = xcs.last.action
     session.reward(4.0, terminal=True)
@@ -147,7 +148,8 @@ def test_noisy_teacher_error_rate_and_determinism():
     task.reset()
     noisy = parse_teacher("noisy:0.3").build(task, np.random.default_rng(1))
     oracle = parse_teacher("oracle").build(task, np.random.default_rng(1))
-    view = View(0, task._bits[task.position], None, task, 0)
+    obs = task.reset().observation[0]
+    view = View(0, obs["bits"], obs, task, 0)
     best = set(task.best_actions())
     answers = [noisy.advise(view) for _ in range(4000)]
     wrong = np.mean([a not in best for a in answers])
@@ -177,7 +179,8 @@ def test_sparse_teacher_answers_every_kth_request():
     task.reset()
     sparse = parse_teacher("sparse:3").build(task, np.random.default_rng(2))
     assert sparse.sees == "world"  # it sees what its base (the oracle) sees
-    view = View(0, task._bits[task.position], None, task, 0)
+    obs = task.reset().observation[0]
+    view = View(0, obs["bits"], obs, task, 0)
     answers = [sparse.advise(view) for _ in range(9)]
     assert [a is not None for a in answers] == [False, False, True] * 3
     assert all(a in task.best_actions() for a in answers if a is not None)

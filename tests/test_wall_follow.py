@@ -18,15 +18,17 @@ WallFollow = load_task("wall_follow")
 def test_bits_and_names():
     task = WallFollow(np.random.default_rng(0))
     ts = task.reset()
-    bits = ts.observation[0].bits
-    assert len(bits) == task.n_bits == 24 and task.bit_names[0] == "ir_left<0.02"
+    bits = ts.observation[0]["bits"]
+    (robot,) = task.robots
+    assert len(bits) == robot.n_bits == 24 and robot.bit_names[0] == "ir_left<0.02"
     # thermometer code: a range below a threshold is below every larger one
     levels = bits.reshape(6, 4)
     assert (np.diff(levels.astype(int), axis=1) >= 0).all()
     camera = WallFollow(np.random.default_rng(0), encoder="ir+camera")
-    assert camera.n_bits == 27 and camera.bit_names[-1] == "wall_right_third"
-    assert len(camera.reset().observation[0].bits) == 27
-    assert WallFollow(np.random.default_rng(0), ir_sensors="all").n_bits == 32
+    assert camera.robots[0].n_bits == 27 and camera.robots[0].bit_names[-1] == "wall_right_third"
+    observation = camera.reset().observation[0]
+    assert len(observation["bits"]) == 27 and observation["camera"].shape == (48, 64, 3)
+    assert WallFollow(np.random.default_rng(0), ir_sensors="all").robots[0].n_bits == 32
 
 
 def test_reward_and_metrics_follow_the_band():
@@ -34,11 +36,11 @@ def test_reward_and_metrics_follow_the_band():
     task.reset()
     task.sim.reset([(0.0, -0.42, 0.0)])  # the wall 0.034 m away on the right: inside the band
     ts = task.step((0,))  # forward
-    assert ts.reward == (100.0,)
+    assert ts.reward.tolist() == [100.0]
     metrics = task.problem_metrics()
     assert metrics["in_band"] == 1.0 and metrics["along_wall"] > 0.0 and metrics["collisions"] == 0.0
     task.sim.reset([(0.0, 0.0, 0.0)])  # the middle of the room: no wall in range
-    assert task.step((0,)).reward == (0.0,)
+    assert task.step((0,)).reward.tolist() == [0.0]
 
 
 @pytest.mark.parametrize("teacher", ["wall_follower", "overseer", "noisy:0.2", "sparse:2"])
@@ -50,7 +52,7 @@ def test_teachers_are_deterministic_and_beat_random(teacher):
         actions = []
         while not ts.last():
             obs = ts.observation[0]
-            action = advisor.advise(View(0, obs.bits, obs.readings, task if advisor.sees == "world" else None, 0))
+            action = advisor.advise(View(0, obs["bits"], obs, task if advisor.sees == "world" else None, 0))
             action = 0 if action is None else action
             actions.append(action)
             ts = task.step((action,))
@@ -62,7 +64,7 @@ def test_teachers_are_deterministic_and_beat_random(teacher):
 
 
 def test_random_policy_baseline_is_low():
-    assert evaluate(RunSpec("wall_follow"), "random", episodes=2)["in_band"] < 0.1
+    assert evaluate(RunSpec("wall_follow"), "random", episodes=2)["robot0"]["in_band"] < 0.1
 
 
 def test_wall_follow_run_is_deterministic(tmp_path):
@@ -71,7 +73,7 @@ def test_wall_follow_run_is_deterministic(tmp_path):
     assert a["in_band"] == b["in_band"] and a["teachings"] == b["teachings"]
     assert a["teachings"][-1] == 20
     figures = evaluate(RunSpec("wall_follow", task_options={"arena": "lshape"}), str(tmp_path / "a" / "population.npz"),
-                       episodes=1)
+                       episodes=1)["robot0"]
     assert 0.0 <= figures["in_band"] <= 1.0
 
 

@@ -21,7 +21,7 @@ def test_known_figures(task):
     # shared data README: 288 blank cells, 70 distinct inputs, 90 cells at distance 1, 198 at 2.
     assert task.height == 15 and task.width == 30
     assert len(task.blanks) == 288
-    assert len({task._bits[c].tobytes() for c in task.blanks}) == 70
+    assert len({task._observations[c][0]["bits"].tobytes() for c in task.blanks}) == 70
     distances = [task.distance[c] for c in task.blanks]
     assert distances.count(1) == 90 and distances.count(2) == 198
     assert np.mean(distances) == pytest.approx(1.6875)
@@ -30,20 +30,21 @@ def test_known_figures(task):
 def test_sensor_bits_north_first_clockwise(task):
     # Cell (1, 1) is row 1 col 1 = 'Q'; the blank (0, 1) above it sees: N = (14, 1) '.',
     # NE = (14, 2) '.', E = (0, 2) '.', SE = (1, 2) 'Q', S = (1, 1) 'Q', SW = (1, 0) '.', W = (0, 0) '.', NW = (14, 0) '.'
-    bits = task._bits[(0, 1)]
+    bits = task._observations[(0, 1)][0]["bits"]
     expected = [0, 0, 0] * 3 + [0, 1, 1, 0, 1, 1] + [0, 0, 0] * 3
     assert bits.tolist() == expected
-    assert len(task.bit_names) == 24 and task.bit_names[0] == "N.b0"
+    (robot,) = task.robots
+    assert robot.n_bits == 24 and robot.bit_names[0] == "N.b0" and robot.action_names[0] == "N"
 
 
 def test_rock_leaves_animat_in_place_and_food_ends(task):
     task.reset()
     task.position = (0, 1)
     ts = task.step((4,))  # south is the Q at (1, 1)
-    assert task.position == (0, 1) and ts.step_type == dm_env.StepType.MID and ts.reward == (0.0,)
+    assert task.position == (0, 1) and ts.step_type == dm_env.StepType.MID and ts.reward.tolist() == [0.0]
     task.position = (0, 3)  # (1, 3) is F
     ts = task.step((4,))
-    assert ts.last() and ts.discount == 0.0 and ts.reward == (1000.0,)
+    assert ts.last() and ts.discount == 0.0 and ts.reward.tolist() == [1000.0]
 
 
 def test_toroidal_edges(task):
