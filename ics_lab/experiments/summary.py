@@ -119,9 +119,10 @@ def final_means(table: pa.Table, metric: str = "steps", last: int = 1000) -> dic
 def format_final(table: pa.Table, last: int = 1000, metric: str = "steps") -> str:
     lines = []
     length = {teacher: curve.shape[1] for teacher, curve in curves(table, metric, window=1).items()}
+    width = max([16] + [len(teacher) + 2 for teacher in length])
     for teacher, means in final_means(table, metric=metric, last=last).items():
         n = min(last, length[teacher])
-        lines.append(f"  {teacher:<16}{metric} over the last {n} exploit problems, per run: mean {means.mean():.3f}, "
+        lines.append(f"  {teacher:<{width}}{metric} over the last {n} exploit problems, per run: mean {means.mean():.3f}, "
                      f"min {means.min():.3f}, max {means.max():.3f} ({len(means)} runs)")
     return "\n".join(lines) + "\n"
 

@@ -1,0 +1,152 @@
+"""Several robots in one arena: per-robot learners, teachers, rows, populations and recordings."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from ics_lab.display.read import Recording
+from ics_lab.errors import ConfigError, UnknownNameError
+from ics_lab.experiments.compare import compare
+from ics_lab.experiments.evaluate import evaluate
+from ics_lab.experiments.run import RunSpec, load_population, run
+from ics_lab.experiments.sweep import Sweep
+from ics_lab.plugins import load_task, parse_teachers
+
+ROOT = Path(__file__).resolve().parents[1]
+WallFollow = load_task("wall_follow")
+TWO = {"robots": 2, "episode_steps": 40}
+SPEC = RunSpec("wall_follow", "wall_follower,none", seed=1, problems=2, teachings=10, steps_per_teaching=5,
+               task_options=TWO)
+
+
+def _cli(*args) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ics_lab.cli", *args], capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+
+
+def test_robots_see_each_other_and_their_touches_are_counted():
+    task = WallFollow(np.random.default_rng(0), robots=2)
+    assert [r.name for r in task.robots] == ["robot0", "robot1"]
+    task.reset()
+    task.sim.reset([(0.0, 0.0, 0.0), (0.12, 0.0, np.pi)])  # face to face in the middle of the room, 5 cm apart
+    ts = task.step((0, 0))
+    front = [ts.observation[i]["ir"][2:4].min() for i in range(2)]  # front_left, front_right
+    assert all(f < 0.06 for f in front), front  # nothing but the other robot is that near
+    for _ in range(15):  # both drive forward, into each other
+        ts = task.step((0, 0))
+    assert [task.problem_metrics(i)["robot_contacts"] for i in range(2)] == [1.0, 1.0]
+    assert task.problem_metrics(0)["collisions"] == 0.0  # a robot is not a wall
+    alone = WallFollow(np.random.default_rng(0))
+    alone.reset()
+    alone.sim.reset([(0.0, 0.0, 0.0)])
+    assert alone.step((0,)).observation[0]["ir"][2:4].min() == pytest.approx(0.1)  # no robot ahead: nothing seen
+
+
+def test_start_poses_are_distinct_and_too_many_robots_is_a_clear_error():
+    task = WallFollow(np.random.default_rng(3), robots=4)
+    for _ in range(5):
+        task.reset()
+        poses = np.array([task.pose(i)[:2] for i in range(4)])
+        gaps = np.hypot(*(poses[:, None] - poses[None]).transpose(2, 0, 1))
+        assert gaps[np.triu_indices(4, 1)].min() > 0.1
+    with pytest.raises(ConfigError, match="robots=5: arena 'pillars' has 4 start poses"):
+        WallFollow(np.random.default_rng(0), robots=5, arena="pillars")
+    with pytest.raises(ConfigError, match="robots=0"):
+        WallFollow(np.random.default_rng(0), robots=0)
+
+
+def test_teachers_per_robot():
+    robots = ["robot0", "robot1"]
+    assert [s.text for s in parse_teachers("wall_follower", robots)] == ["wall_follower", "wall_follower"]
+    assert [s.text for s in parse_teachers("wall_follower,none", robots)] == ["wall_follower", "none"]
+    assert [s.text for s in parse_teachers("noisy:0.2+overseer", robots)] == ["noisy:0.2", "overseer"]
+    assert [s.text for s in parse_teachers("robot1=noisy:rate=0.2", robots)] == ["none", "noisy:rate=0.2"]
+    with pytest.raises(ConfigError, match="gives 3 teachers for 2 robots"):
+        parse_teachers("none,none,none", robots)
+    with pytest.raises(UnknownNameError, match="no robot named 'robot7'"):
+        parse_teachers("robot7=none", robots)
+    with pytest.raises(ConfigError, match="names robot0 twice"):
+        parse_teachers("robot0=none+robot0=overseer", robots)
+    with pytest.raises(ConfigError, match="empty part"):
+        parse_teachers("none,,none", robots)
+    assert RunSpec("wall_follow", "wall_follower, none").teacher == "wall_follower+none"
+
+
+def test_a_two_robot_run_has_rows_populations_and_metadata_per_robot(tmp_path):
+    result = run(SPEC, tmp_path)
+    table = pq.read_table(tmp_path / "results.parquet").to_pydict()
+    assert len(table["robot"]) == 2 * 2 * 2  # problems x modes x robots
+    assert table["robot"][:4] == ["robot0", "robot1", "robot0", "robot1"]
+    assert set(table["teacher"]) == {"wall_follower+none"}
+    assert table["robot_teacher"][:2] == ["wall_follower", "none"]
+    taught = {r: max(t for t, rr in zip(table["taught_steps"], table["robot"]) if rr == r) for r in ("robot0", "robot1")}
+    assert taught["robot0"] > 0 and taught["robot1"] == 0  # each robot learns from its own teacher
+    assert "robot_contacts" in table
+    meta = json.loads((tmp_path / "run.json").read_text())
+    assert [(r["name"], r["teacher"], r["population"]) for r in meta["robots"]] == [
+        ("robot0", "wall_follower", "population-robot0.npz"), ("robot1", "none", "population-robot1.npz")]
+    assert not (tmp_path / "population.npz").exists()
+    for i, name in enumerate(("robot0", "robot1")):
+        loaded = load_population(tmp_path, name)
+        assert loaded.pop.macro_size == result.learners[i].pop.macro_size
+    with pytest.raises(ConfigError, match="a run of 2 robots"):
+        load_population(tmp_path)
+    again = run(SPEC).columns
+    assert again == result.columns  # same seed, same numbers
+    other = run(RunSpec(**{**SPEC.__dict__, "seed": 2})).columns
+    assert other["in_band"] != result.columns["in_band"]
+    figures = evaluate(RunSpec("wall_follow", task_options=TWO), str(tmp_path), episodes=1)
+    assert list(figures) == ["robot0", "robot1"] and 0.0 <= figures["robot1"]["in_band"] <= 1.0
+
+
+def test_the_command_line_two_robot_run_and_its_recording(tmp_path):
+    out = tmp_path / "two"
+    proc = _cli("run", "wall_follow", "--option", "robots=2", "--option", "episode_steps=30", "--teacher",
+                "wall_follower,none", "--problems", "2", "--out", str(out), "--record", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert "wall_follower+none robot0" in proc.stdout and "wall_follower+none robot1" in proc.stdout
+    assert "population-robot0.npz, population-robot1.npz" in proc.stdout
+    rec = Recording(out / "run.rrd")
+    for robot in ("robot0", "robot1"):
+        for entity in (f"/{robot}/rules/match_set", f"/{robot}/decision", f"/world/{robot}", f"/world/ir/{robot}",
+                       f"/plots/reward/{robot}"):
+            assert rec.rows[entity] == 2 * 2 * 30, entity
+        assert rec.rows[f"/world/{robot}/body"] == 1 and rec.rows[f"/{robot}/bit_names"] == 1
+    taught = [d[0] for d in rec.values("/robot1/decision", "TextLog:text") if d[0].endswith("by teacher")]
+    assert not taught and any(d[0].endswith("by teacher") for d in rec.values("/robot0/decision", "TextLog:text"))
+    shown = _cli("population", str(out), "--robot", "robot1", "--limit", "3")
+    assert shown.returncode == 0 and "macroclassifiers" in shown.stdout, shown.stderr
+    for args, needle in [
+        (["population", str(out)], "name one (--robot robot0)"),
+        (["population", str(out), "--robot", "robot9"], "no population of robot 'robot9'"),
+        (["run", "wall_follow", "--option", "robots=2", "--teacher", "a,b,c", "--problems", "1", "--out",
+          str(tmp_path / "x")], "gives 3 teachers for 2 robots"),
+        (["agree", "wall_follow", str(out), str(out), "--option", "robots=2", "--robot", "robot5"], "robot5"),
+    ]:
+        bad = _cli(*args)
+        assert bad.returncode == 2 and needle in bad.stderr and "Traceback" not in bad.stderr, (args, bad.stderr)
+    agree = _cli("agree", "wall_follow", str(out), str(out), "--option", "robots=2", "--robot", "robot1",
+                 "--episodes", "1")
+    assert agree.returncode == 0 and "1.00" in agree.stdout, agree.stderr
+
+
+def test_compare_summarises_each_robot(tmp_path):
+    sweep = Sweep(RunSpec("wall_follow", problems=2, teachings=10, steps_per_teaching=5,
+                          task_options={"robots": 2, "episode_steps": 30}),
+                  ("wall_follower+none", "none"), 2)
+    text = compare(sweep, tmp_path, workers=1, quiet=True)
+    summary = pq.read_table(tmp_path / "summary.parquet").to_pydict()
+    units = set(summary["teacher"])
+    assert units == {"wall_follower+none robot0", "wall_follower+none robot1", "none robot0", "none robot1"}
+    assert set(summary["runs"]) == {2}  # each robot of each of the 2 runs once
+    assert "wall_follower+none robot1" in text and (tmp_path / "curves.png").is_file()
+    results = pq.read_table(tmp_path / "results.parquet").to_pydict()
+    assert len(results["robot"]) == 2 * 2 * 2 * 2 * 2  # teachers x seeds x problems x modes x robots
