@@ -90,7 +90,7 @@ def run(learner, task, pairs: int) -> tuple[float, float]:
             ts = task.reset()
             n = 0
             while True:
-                action = learner.act(ts.observation[0].bits, explore)
+                action = learner.act(ts.observation[0]["bits"], explore)
                 ts = task.step((action,))
                 n += 1
                 terminal = ts.last() and ts.discount == 0.0

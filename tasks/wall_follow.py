@@ -80,6 +80,8 @@ class WallFollow(Task):
                     "mu": 0.04, "P_hash": 0.33, "p_explr": 0.3, "doActionSetSubsumption": False}
     summary_metrics = ("in_band", "perimeter", "collisions", "system_error")
     baselines = ("random", "wall_follower")
+    conformance_options = ({"episode_steps": 30}, {"episode_steps": 30, "robots": 2},
+                           {"episode_steps": 20, "encoder": "ir+camera"})
     reward_scale = IN_BAND_REWARD / (1 - 0.7)  # the most a state can be worth, at the default gamma 0.7
 
     def __init__(self, rng: np.random.Generator, arena: str = "square", side: str = "right",
@@ -99,16 +101,21 @@ class WallFollow(Task):
             raise ConfigError(f"noise={noise} is invalid: use a fraction in [0, 1)")
         use = None if ir_sensors == "all" else [
             name.strip() if name.strip().startswith("ir_") else f"ir_{name.strip()}" for name in ir_sensors.split(",")]
+        unknown = [n for n in use or () if n not in IR_NAMES]
+        if unknown or (use is not None and len(set(use)) != len(use)):  # errors that name the option
+            what = f"{unknown[0]!r} is unknown" if unknown else "a sensor is named twice"
+            raise ConfigError(f"ir_sensors={ir_sensors!r}: {what}; choose from "
+                              f"{', '.join(n.removeprefix('ir_') for n in IR_NAMES)}, or all")
         self.encoder = make_encoder(encoder, IR_NAMES, _floats(thresholds, "thresholds"), IR_RANGE, use)
-        size = (64, 48)  # the recorder's view when the encoder does not use the camera
-        if self.encoder.needs_camera:
-            try:
-                size = tuple(int(v) for v in camera.lower().split("x"))
-            except ValueError:
-                size = ()
-            if len(size) != 2 or not (0 < size[0] <= 640 and 0 < size[1] <= 480):
-                raise ConfigError(f"camera={camera!r} is invalid: give WIDTHxHEIGHT up to 640x480 (the "
-                                  "offscreen buffer of the arenas), e.g. 64x48")
+        try:  # checked with any encoder, so that a malformed value is not silently ignored
+            size = tuple(int(v) for v in camera.lower().split("x"))
+        except ValueError:
+            size = ()
+        if len(size) != 2 or not (0 < size[0] <= 640 and 0 < size[1] <= 480):
+            raise ConfigError(f"camera={camera!r} is invalid: give WIDTHxHEIGHT up to 640x480 (the "
+                              "offscreen buffer of the arenas), e.g. 64x48")
+        if not self.encoder.needs_camera:
+            size = (64, 48)  # the recorder's view when the encoder does not use the camera
         self.rng = rng
         self.side = side
         self.band = (low, high)
@@ -122,7 +129,7 @@ class WallFollow(Task):
                               f"poses, one per robot; use at most {len(self.sim.starts)} robots or another arena")
         self.control_dt = self.sim.control_dt
         self.robots = tuple(Robot(f"robot{i}", self.encoder.names, tuple(ACTIONS)) for i in range(robots))
-        self._wheels = np.array(list(ACTIONS.values()))  # (left, right) per action id
+        self._wheels = tuple(ACTIONS.values())  # (left, right) per action id
         self._camera_size = size
         self._side_ir = IR_NAMES.index("ir_right" if side == "right" else "ir_left")
         cells = self._perimeter_cells()
@@ -148,14 +155,14 @@ class WallFollow(Task):
         return cells
 
     def _reset_metrics(self) -> None:
-        n = self.n_robots
+        n = self.n_robots  # per robot, as Python numbers: cheaper than small arrays at every step
         self.steps = 0
-        self._in_band = np.zeros(n, dtype=np.int64)
-        self._along = np.zeros(n)
-        self._collisions = np.zeros(n, dtype=np.int64)
-        self._touching = np.zeros(n, dtype=bool)
-        self._contacts = np.zeros(n, dtype=np.int64)
-        self._in_contact = np.zeros(n, dtype=bool)
+        self._in_band = [0] * n
+        self._along = [0.0] * n
+        self._collisions = [0] * n
+        self._touching = [False] * n
+        self._contacts = [0] * n
+        self._in_contact = [False] * n
         self._visited = np.zeros((n, len(self._cx)), dtype=bool)
 
     # -- dm_env interface ------------------------------------------------------------
@@ -194,29 +201,32 @@ class WallFollow(Task):
     def _step(self, actions: tuple[int, ...]):
         n = self.n_robots
         sim = self.sim
-        jitter = 1.0 + self.noise * self.rng.standard_normal(2 * n).reshape(n, 2)
+        jitter = 1.0 + self.noise * self.rng.standard_normal(2 * n)
         before = [sim.pose(i) for i in range(n)]
-        sim.step([tuple(self._wheels[a] * j) for a, j in zip(actions, jitter)])
+        wheels = self._wheels
+        sim.step([(wheels[a][0] * jitter[2 * i], wheels[a][1] * jitter[2 * i + 1]) for i, a in enumerate(actions)])
         self.steps += 1
         observations = self._observe()
         rewards = []
+        low, high = self.band
         for i in range(n):
             x, y, yaw = sim.pose(i)
             forward = (x - before[i][0]) * math.cos(yaw) + (y - before[i][1]) * math.sin(yaw)
             side = self._ir[i][self._side_ir]
-            in_band = self.band[0] <= side <= self.band[1] and forward > 0.004  # 4 cm/s at 10 Hz
+            in_band = low <= side <= high and forward > 0.004  # 4 cm/s at 10 Hz
             rewards.append(IN_BAND_REWARD if in_band else 0.0)
             if in_band:
                 self._in_band[i] += 1
                 self._along[i] += forward
                 self._visited[i] |= np.hypot(self._cx - x, self._cy - y) < self._reach
-        touching = np.array([sim.wall_distance(i) < TOUCH for i in range(n)])
-        self._collisions += touching & ~self._touching
-        self._touching = touching
+            touching = sim.wall_distance(i) < TOUCH
+            self._collisions[i] += touching and not self._touching[i]
+            self._touching[i] = touching
         if n > 1:
-            contact = sim.robot_gaps().min(axis=1) < TOUCH
-            self._contacts += contact & ~self._in_contact
-            self._in_contact = contact
+            for i, gap in enumerate(sim.robot_gaps().min(axis=1)):
+                contact = bool(gap < TOUCH)
+                self._contacts[i] += contact and not self._in_contact[i]
+                self._in_contact[i] = contact
         return observations, rewards, LIMIT if self.steps >= self.max_steps else None
 
     def world(self, robot: int = 0) -> WallFollow:
