@@ -1,18 +1,36 @@
-"""Finding tasks and teachers by name in the plug-in folders ``tasks/`` and ``teachers/``.
+"""Finding tasks and teachers by name: in the plug-in folders and in installed packages.
 
-Each ``*.py`` file there is imported once; every ``Task`` or ``Teacher`` subclass
-it defines with a ``name`` becomes available under that name. Teachers are given
-as specs: ``name``, ``name:value`` (the first parameter) or
+Two places are searched, once per process:
+
+- the plug-in folders ``tasks/`` and ``teachers/`` (shipped as ``ics_lab.tasks`` and
+  ``ics_lab.teachers``): each ``*.py`` file there is imported, and every ``Task`` or
+  ``Teacher`` subclass it defines with a ``name`` becomes available under that name;
+- the entry-point groups ``ics_lab.tasks`` and ``ics_lab.teachers`` of installed
+  packages, so that a task or teacher can live in a package of its own. An entry point
+  names a module (every subclass with a ``name`` defined in it counts, as for a folder
+  file) or one class; in ``pyproject.toml``::
+
+      [project.entry-points."ics_lab.tasks"]
+      maze = "my_lab.maze"                    # a module: all its tasks
+      [project.entry-points."ics_lab.teachers"]
+      joystick = "my_lab.pads:JoystickTeacher"  # one class
+
+A plug-in is known by its class's ``name``, not by the entry point's. A folder file or
+an entry point that fails to load is an error naming it; so are two plug-ins with one name.
+
+Teachers are given as specs: ``name``, ``name:value`` (the first parameter) or
 ``name:key=value:key=value`` (``noisy:0.2``, ``noisy:rate=0.2:base=oracle``).
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
 import inspect
 import pkgutil
 from dataclasses import dataclass
 from functools import cache
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -23,10 +41,68 @@ from ics_lab.task import Task
 from ics_lab.teacher import Teacher
 
 
+def _is_plugin(obj: Any, base: type) -> bool:
+    return (inspect.isclass(obj) and issubclass(obj, base) and obj is not base
+            and not inspect.isabstract(obj) and bool(getattr(obj, "name", None)))
+
+
+def _defined_in(module: ModuleType, base: type) -> list[type]:
+    """The plug-in classes a module defines itself (not those it imports)."""
+    return [obj for _, obj in inspect.getmembers(module, inspect.isclass)
+            if obj.__module__ == module.__name__ and _is_plugin(obj, base)]
+
+
+def _entry_point_text(ep: importlib.metadata.EntryPoint) -> str:
+    dist = getattr(ep, "dist", None)
+    where = f"distribution {dist.name} {dist.version}" if dist is not None else "an unknown distribution"
+    return f"entry point {ep.name!r} = {ep.value!r} (group {ep.group}) of {where}"
+
+
+def _from_entry_point(ep: importlib.metadata.EntryPoint, base: type) -> list[type]:
+    """The plug-in classes an entry point names: a module's, or the one class."""
+    what = _entry_point_text(ep)
+    kind = base.__name__
+    try:
+        obj = ep.load()
+    except Exception as exc:  # an installed package that is broken must say which one it is
+        raise IcsLabError(
+            f"{what} failed to load ({exc.__class__.__name__}: {exc}); fix or reinstall that package, "
+            "or uninstall it"
+        ) from exc
+    if inspect.ismodule(obj):
+        classes = _defined_in(obj, base)
+        if not classes:
+            raise IcsLabError(f"{what} names module {obj.__name__}, which defines no {kind} subclass with a "
+                              f"name; point the entry point at a module or class that defines one")
+        return classes
+    if inspect.isclass(obj) and issubclass(obj, base) and inspect.isabstract(obj):
+        abstract = ", ".join(sorted(obj.__abstractmethods__))
+        raise IcsLabError(f"{what} names {obj.__qualname__}, which is abstract (it lacks {abstract}); "
+                          "implement those methods")
+    if not _is_plugin(obj, base):
+        raise IcsLabError(f"{what} names {obj!r}, which is not a {kind} subclass with a name; "
+                          f"point it at a module or an ics_lab {kind} subclass that sets name")
+    return [obj]
+
+
 @cache
 def _classes(package: str, base: type) -> dict[str, type]:
+    """Every plug-in of one kind: the folder ``package``'s, then those of the entry-point
+    group of the same name (``ics_lab.tasks``, ``ics_lab.teachers``)."""
     pkg = importlib.import_module(package)
+    folder = package.split(".")[-1]
     found: dict[str, type] = {}
+    origin: dict[str, str] = {}  # name -> where it came from, for the error on two of one name
+
+    def add(cls: type, where: str) -> None:
+        if cls.name in found and found[cls.name] is not cls:
+            fix = "rename one" if "entry point" not in origin[cls.name] + where else \
+                "rename one, or uninstall the package of one"
+            raise IcsLabError(f"two {base.__name__.lower()}s are named {cls.name!r}, one from "
+                              f"{origin[cls.name]} and one from {where}: {fix}")
+        found.setdefault(cls.name, cls)
+        origin.setdefault(cls.name, where)
+
     for info in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda m: m.name):
         if info.name.startswith("_"):
             continue
@@ -36,15 +112,15 @@ def _classes(package: str, base: type) -> dict[str, type]:
             raise
         except Exception as exc:  # a broken plug-in file must say which file it is
             raise IcsLabError(
-                f"{package.split('.')[-1]}/{info.name}.py failed to import ({exc.__class__.__name__}: {exc}); "
+                f"{folder}/{info.name}.py failed to import ({exc.__class__.__name__}: {exc}); "
                 "fix or remove that file"
             ) from exc
-        for _, obj in inspect.getmembers(module, inspect.isclass):
-            if issubclass(obj, base) and obj is not base and obj.__module__ == module.__name__ \
-                    and not inspect.isabstract(obj) and getattr(obj, "name", None):
-                if obj.name in found and found[obj.name] is not obj:
-                    raise IcsLabError(f"two {base.__name__.lower()}s are named {obj.name!r}: rename one")
-                found[obj.name] = obj
+        for cls in _defined_in(module, base):
+            add(cls, f"{folder}/{info.name}.py")
+    entry_points = importlib.metadata.entry_points(group=package)
+    for ep in sorted(entry_points, key=lambda e: (e.name, e.value)):
+        for cls in _from_entry_point(ep, base):
+            add(cls, _entry_point_text(ep))
     return found
 
 
@@ -112,7 +188,8 @@ def parse_teachers(text: str, robots: list[str]) -> list[TeacherSpec]:
     if len(parts) == 1:
         return [parse_teacher(parts[0])] * len(robots)
     if len(parts) != len(robots):
-        raise ConfigError(f"--teacher {text!r} gives {len(parts)} teachers for {len(robots)} robots "
+        raise ConfigError(f"--teacher {text!r} gives {len(parts)} teachers for {len(robots)} "
+                          f"robot{'s' if len(robots) != 1 else ''} "
                           f"({', '.join(robots)}): give one, or one per robot")
     return [parse_teacher(part) for part in parts]
 

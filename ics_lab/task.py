@@ -70,6 +70,9 @@ class Task(dm_env.Environment):
     # The column of the results table that summaries of a multi-robot run are split by:
     # "robot" (each robot on its own), "role" or "team" (robots of one role pooled).
     group_by: ClassVar[str] = "robot"
+    # The option sets tests/test_conformance.py checks the task with (each a dict of option
+    # values; {} is the defaults). Keep them short: a few dozen steps per problem.
+    conformance_options: ClassVar[tuple[dict[str, Any], ...]] = ({},)
     robots: tuple[Robot, ...]
     max_steps: int
     control_dt: float = 1.0  # seconds of task time per step (the recorder's sim_time, --realtime's pace)

@@ -68,6 +68,7 @@ class Woods2(Task):
     xcs_defaults = {"N": 800, "beta": 0.2, "gamma": 0.71, "theta_GA": 25, "epsilon_0": 10.0,
                     "chi": 0.8, "mu": 0.04, "P_hash": 0.33, "p_explr": 1.0,
                     "doActionSetSubsumption": False}
+    conformance_options = ({"max_steps": 20},)
     reward_scale = FOOD_REWARD  # system error is reported as a fraction of the food reward
     robots = (Robot("robot0", tuple(f"{d}.{b}" for d in DIRECTIONS for b in ("b0", "b1", "b2")), DIRECTIONS),)
 

@@ -217,7 +217,7 @@ class Sweep:
             if key not in seen:
                 seen.add(key)
                 try:
-                    build(job.spec)
+                    build(job.spec)[0].close()
                 except IcsLabError as exc:
                     if not job.setting:
                         raise
