@@ -220,13 +220,14 @@ def format_comparison(summary: list[dict], tests: list[dict], metric: str, lower
         lines.append(f"{setting or 'all runs'}: {metric} ({goal}; at k: the mean over exploit problems "
                      f"k-{WINDOW - 1}..k, 1..k for k < {WINDOW}; 95% bootstrap interval over runs; teaching "
                      f"effort: the mean used up to k={max(milestones)})")
-        lines.append(f"  {'teacher':<22}{'runs':>5}" + "".join(f"{'k=' + str(k):>24}" for k in milestones)
+        width = max([22] + [len(r["teacher"]) + 2 for r in rows])
+        lines.append(f"  {'teacher':<{width}}{'runs':>5}" + "".join(f"{'k=' + str(k):>24}" for k in milestones)
                      + f"{'teachings':>11}{'taught steps':>14}")
         for teacher in dict.fromkeys(r["teacher"] for r in rows if r["setting"] == setting):
             cells = {r["problem"]: r for r in rows if r["setting"] == setting and r["teacher"] == teacher}
             last = cells[max(cells)]
             text = "".join(f"{_cell(cells.get(k)):>24}" for k in milestones)
-            lines.append(f"  {teacher:<22}{last['runs']:>5}{text}{last['teachings']:>11.1f}"
+            lines.append(f"  {teacher:<{width}}{last['runs']:>5}{text}{last['teachings']:>11.1f}"
                          f"{last['taught_steps']:>14.1f}")
         pairs = [t for t in tests if t["setting"] == setting]
         if pairs:
