@@ -19,6 +19,7 @@ from ics_lab.experiments.evaluate import evaluate
 from ics_lab.experiments.run import RunSpec, load_population, run
 from ics_lab.experiments.sweep import Sweep
 from ics_lab.plugins import load_task, parse_teachers
+from ics_lab.task import LIMIT, Robot, Task
 
 ROOT = Path(__file__).resolve().parents[1]
 WallFollow = load_task("wall_follow")
@@ -150,3 +151,103 @@ def test_compare_summarises_each_robot(tmp_path):
     assert "wall_follower+none robot1" in text and (tmp_path / "curves.png").is_file()
     results = pq.read_table(tmp_path / "results.parquet").to_pydict()
     assert len(results["robot"]) == 2 * 2 * 2 * 2 * 2  # teachers x seeds x problems x modes x robots
+
+
+class _Mixed(Task):
+    """Two robots that differ: one senses 3 bits and has 2 actions, the other 5 bits and 4 actions.
+    A robot is paid when its action equals its first bit; problems last 6 steps."""
+
+    name = "test-mixed"
+
+    def __init__(self, rng: np.random.Generator) -> None:
+        self.rng = rng
+        self.robots = (Robot("scout", ("a", "b", "c"), ("left", "right")),
+                       Robot("keeper", tuple("vwxyz"), ("n", "e", "s", "w")))
+        self.max_steps = 6
+        self.steps = 0
+
+    def observation_spec(self):
+        return tuple({"bits": self.bits_spec(i)} for i in range(2))
+
+    def _observe(self):
+        return tuple({"bits": self.rng.integers(0, 2, robot.n_bits).astype(np.uint8)} for robot in self.robots)
+
+    def _reset(self):
+        self.steps = 0
+        self._last = self._observe()
+        return self._last
+
+    def _step(self, actions):
+        self.steps += 1
+        rewards = [100.0 * (a == int(obs["bits"][0])) for a, obs in zip(actions, self._last)]
+        self._last = self._observe()
+        return self._last, rewards, LIMIT if self.steps >= self.max_steps else None
+
+
+def test_robots_may_differ_in_bits_and_actions(tmp_path):
+    from ics_lab.display.rerun import RerunRecorder
+    from ics_lab.experiments.driver import Driver
+    from ics_lab.ics.session import Session
+    from ics_lab.xcs import XCS, XCSConfig
+
+    task = _Mixed(np.random.default_rng(0))
+    sessions = [Session(XCS(XCSConfig(N=50), n_actions=r.n_actions, n_bits=r.n_bits, seed=i))
+                for i, r in enumerate(task.robots)]
+    recorder = RerunRecorder(tmp_path / "mixed.rrd")
+    recorder.begin_run(task, RunSpec("test-mixed"))
+    driver = Driver(task, sessions, recorder)
+    for problem in range(1, 4):
+        outcome = driver.run_problem(explore=True, problem=problem)
+        assert outcome.steps == 6 and [s.steps for s in outcome.stats] == [6, 6]
+    recorder.close()
+    assert [s.xcs.n_bits for s in sessions] == [3, 5] and [s.xcs.n_actions for s in sessions] == [2, 4]
+    rec = Recording(tmp_path / "mixed.rrd")
+    assert [len(b) for b in rec.values("/scout/bits", "bits")] == [3] * 18
+    assert [len(b) for b in rec.values("/keeper/bits", "bits")] == [5] * 18
+    assert {len(p) for p in rec.values("/keeper/rules/prediction_array", "Scalars:scalars")} == {4}
+    with pytest.raises(ConfigError, match="2 robots but 1 controllers"):
+        Driver(task, sessions[:1])
+
+
+def test_every_robot_teacher_is_opened_once_and_closed_even_when_the_run_fails(monkeypatch):
+    from ics_lab.sim.world import SimulationError
+    from ics_lab.teachers.wall import WallFollower
+
+    calls = []
+    monkeypatch.setattr(WallFollower, "open", lambda self: calls.append(("open", self.robot)))
+    monkeypatch.setattr(WallFollower, "close", lambda self: calls.append(("close", self.robot)))
+    spec = RunSpec("wall_follow", "wall_follower", problems=1, task_options={"robots": 2, "episode_steps": 10})
+    run(spec)
+    assert sorted(calls) == [("close", 0), ("close", 1), ("open", 0), ("open", 1)]
+    assert [c for c, _ in calls[:2]] == ["open", "open"]
+    calls.clear()
+    step = WallFollow.step
+
+    def failing(self, actions):
+        if self.steps == 5:
+            raise SimulationError("MuJoCo warned")
+        return step(self, actions)
+
+    monkeypatch.setattr(WallFollow, "step", failing)
+    with pytest.raises(SimulationError):
+        run(spec)
+    assert sorted(calls) == [("close", 0), ("close", 1), ("open", 0), ("open", 1)]
+
+
+def test_views_carry_the_alarm_near_an_obstacle(monkeypatch):
+    """A teacher's view has the task's proximity alarm of that very state (the seed's
+    vibration): a teacher that always drives forward runs into walls and is warned."""
+    from ics_lab.teachers.wall import WallFollower
+
+    seen = []
+
+    def forward(self, view):
+        seen.append((view.robot, view.alarm, float(view.observation["ir"].min())))
+        return 0
+
+    monkeypatch.setattr(WallFollower, "advise", forward)
+    run(RunSpec("wall_follow", "wall_follower", problems=1, teachings=None, steps_per_teaching=1000, trigger="any",
+                task_options={"episode_steps": 100, "robots": 2}))
+    assert {robot for robot, _, _ in seen} == {0, 1}
+    assert any(alarm for _, alarm, _ in seen)
+    assert all((alarm is not None) == (near < 0.01) for _, alarm, near in seen)
