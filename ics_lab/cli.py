@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -78,18 +79,39 @@ def _task_spec(args, task: str):
     return RunSpec(task=task, task_options=task_options(task, args.option))
 
 
-def _realtime(text: str) -> float:
+def _realtime(text) -> float | None:
+    """--realtime FACTOR, checked before anything runs (a one-line error, no usage text)."""
+    if text is None:
+        return None
     try:
         value = float(text)
     except ValueError:
         value = -1.0
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"{text!r} is invalid: give a speed factor > 0 (1: real time, 0.5: half "
-                                         "speed, 4: four times faster)")
+    if not (value > 0 and math.isfinite(value)):
+        raise ConfigError(f"--realtime {text}: give a finite speed factor > 0 (1: real time, 0.5: half speed, "
+                          "4: four times faster)")
     return value
 
 
+def _live(text: str | None) -> str | None:
+    """--live WHERE, its form checked before anything runs or is written (whether a viewer
+    listens at a URL, or a port is free to serve on, is checked as the run starts)."""
+    if text is None:
+        return None
+    from ics_lab.display.rerun import LIVE_FORMS, LIVE_SERVE, LIVE_URL, _port
+
+    serve = LIVE_SERVE.fullmatch(text)
+    url = None if serve else LIVE_URL.fullmatch(text)
+    if not (serve or url):
+        raise ConfigError(f"--live {text}: {LIVE_FORMS}")
+    port = serve.group(1) if serve else url.group(1)
+    if port is not None:
+        _port(port, text)
+    return text
+
+
 def cmd_run(args) -> int:
+    live, realtime = _live(args.live), _realtime(args.realtime)
     from ics_lab.experiments.results import to_arrow
     from ics_lab.experiments.run import population_files, run
     from ics_lab.experiments.summary import format_final, format_summary, milestones_for, summarize
@@ -103,12 +125,13 @@ def cmd_run(args) -> int:
             print(f"\r  problem {problem}/{args.problems}", end="", file=sys.stderr, flush=True)
 
     def announce(url: str) -> None:
-        print(f"streaming live to {url}" + (f" (point a viewer at it: rerun --connect {url})"
-                                            if args.live.startswith("serve") else ""), file=sys.stderr, flush=True)
+        print(f"streaming live to {url}" + (f" (point a viewer at it: rerun --connect {url} --bind "
+                                            "127.0.0.1; it serves until the run ends)" if live.startswith("serve") else ""),
+              file=sys.stderr, flush=True)
 
     result = run(spec, args.out, progress=None if args.quiet else progress, overwrite=args.force,
-                 record=args.record, image_interval=_interval(args, args.record or args.live is not None),
-                 live=args.live, realtime=args.realtime, announce=announce)
+                 record=args.record, image_interval=_interval(args, args.record or live is not None),
+                 live=live, realtime=realtime, announce=announce)
     if not args.quiet:
         print(file=sys.stderr)
     table = to_arrow(result.columns)
@@ -280,7 +303,7 @@ def parser() -> argparse.ArgumentParser:
                    "--live (or serve, serve:PORT) serves it on 127.0.0.1 and prints the URL to connect a viewer "
                    "to; --live rerun+http://127.0.0.1:PORT/proxy sends it to a viewer already listening there "
                    "(rerun --bind 127.0.0.1 --port PORT); with --record, the file is written too")
-    r.add_argument("--realtime", nargs="?", const=1.0, default=None, type=_realtime, metavar="FACTOR",
+    r.add_argument("--realtime", nargs="?", const="1", default=None, metavar="FACTOR",
                    help="pace the run to the wall clock: FACTOR simulated seconds per second (default 1: real "
                    "time; 0.5 slower, 4 faster); prints how far the loop lagged behind")
     _add_learning_options(r)

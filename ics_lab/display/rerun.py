@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 import re
 import socket
+import sys
 import time
 from pathlib import Path
 
@@ -45,6 +46,11 @@ PATH_STEPS = 400  # the trail: the positions of the last steps, shown by the "pa
 FLUSH_STEPS = 2000  # steps buffered before they are sent
 FLUSH_IMAGE_BYTES = 32 << 20  # or camera frames buffered
 LIVE_SECONDS = 0.1  # streaming live: what is buffered is sent at least this often
+# --live WHERE: serve (a free port), serve:PORT, or the URL of a viewer listening on this machine
+LIVE_SERVE = re.compile(r"serve(?::(.*))?")
+LIVE_URL = re.compile(r"rerun\+http://(?:127\.0\.0\.1|localhost):([^/]*)/proxy")
+LIVE_FORMS = ("give serve, serve:PORT, or the URL of a viewer on this machine, rerun+http://127.0.0.1:PORT/proxy "
+              "(streams stay on localhost; reach another machine's viewer through an ssh tunnel)")
 
 
 def import_rerun():
@@ -161,7 +167,15 @@ class RerunRecorder(Recorder):
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             sinks.append(self.rr.FileSink(str(self.tmp_path)))
-        self.rec.set_sinks(*sinks)
+        try:
+            self.rec.set_sinks(*sinks)  # a server sink binds its port here
+        except RuntimeError as exc:
+            if self.path is not None:
+                self.tmp_path.unlink(missing_ok=True)
+            if not self.live:
+                raise
+            raise IcsLabError(f"--live {live}: cannot stream there ({exc}); pick another port "
+                              "(serve:PORT), or --live serve for a free one") from None
         self._columns: dict[int, StepColumns] = {}  # per robot
         self._figures: list[tuple] = []
         self._images: list[tuple] = []
@@ -173,27 +187,12 @@ class RerunRecorder(Recorder):
         self._names: list[str] = []  # the robots' names: their entity paths
 
     def _live_sink(self, live: str):
-        """``serve`` or ``serve:PORT``: host a stream on 127.0.0.1 that viewers connect to;
-        a ``rerun+http://127.0.0.1:PORT/proxy`` URL: send to a viewer listening there."""
-        rr = self.rr
-        if live == "serve" or live.startswith("serve:"):
-            port = _free_port() if live == "serve" else _port(live[6:], live)
-            sink = rr.GrpcServerSink("127.0.0.1", port)  # localhost only: rerun's default is every interface
-            self.live_url = f"rerun+http://127.0.0.1:{port}/proxy"
-            return sink
-        match = re.fullmatch(r"rerun\+http://(127\.0\.0\.1|localhost):(\d+)/proxy", live)
-        if not match:
-            raise IcsLabError(f"--live {live!r}: give serve, serve:PORT, or the URL of a viewer on this machine, "
-                              "rerun+http://127.0.0.1:PORT/proxy (streams stay on localhost; reach another "
-                              "machine's viewer through an ssh tunnel)")
-        port = _port(match.group(2), live)
-        try:
-            socket.create_connection(("127.0.0.1", port), timeout=1.0).close()
-        except OSError:
-            raise IcsLabError(f"--live {live}: no viewer listens on port {port}; start one with "
-                              f"'rerun --bind 127.0.0.1 --port {port}', or use --live serve") from None
-        self.live_url = live
-        return rr.GrpcSink(live)
+        """A server sink on 127.0.0.1 or a sink to a viewer there (see ``live_address``)."""
+        serve, port = live_address(live)
+        self.live_url = f"rerun+http://127.0.0.1:{port}/proxy"  # the address checked (localhost may be ::1)
+        if serve:
+            return self.rr.GrpcServerSink("127.0.0.1", port)  # localhost only: rerun's default is every interface
+        return self.rr.GrpcSink(self.live_url)
 
     @property
     def tmp_path(self) -> Path:
@@ -428,10 +427,36 @@ class RerunRecorder(Recorder):
         """Send what is buffered, finish the file and move it into place (written to a
         temporary name until then, so a killed process leaves no half recording)."""
         self._flush()
-        self.rec.flush()
+        try:
+            self.rec.flush()
+        except RuntimeError as exc:  # the live viewer went away: the run and its file matter more
+            if not self.live:
+                raise
+            print(f"ics-lab: warning: --live {self.live_url}: the stream was cut ({exc}); the run went on "
+                  "without it", file=sys.stderr, flush=True)
         self.rec.disconnect()
         if self.path is not None:
             self.tmp_path.replace(self.path)
+
+
+def live_address(live: str) -> tuple[bool, int]:
+    """Check a --live value before anything is written: (serve, port). ``serve`` or
+    ``serve:PORT``: host a stream on 127.0.0.1 that viewers connect to (a free port, or
+    PORT if no other program holds it); a ``rerun+http://127.0.0.1:PORT/proxy`` URL: send
+    to a viewer listening there (it must be listening now). Needs no rerun import."""
+    serve = LIVE_SERVE.fullmatch(live)
+    if serve:
+        return True, _free_port(None if serve.group(1) is None else _port(serve.group(1), live), live)
+    match = LIVE_URL.fullmatch(live)
+    if not match:
+        raise IcsLabError(f"--live {live!r}: {LIVE_FORMS}")
+    port = _port(match.group(1), live)
+    try:
+        socket.create_connection(("127.0.0.1", port), timeout=1.0).close()
+    except OSError:
+        raise IcsLabError(f"--live {live}: no viewer listens on port {port}; start one with "
+                          f"'rerun --bind 127.0.0.1 --port {port}', or use --live serve") from None
+    return False, port
 
 
 def _port(text: str, what: str) -> int:
@@ -440,13 +465,20 @@ def _port(text: str, what: str) -> int:
     return int(text)
 
 
-def _free_port() -> int:
-    """rerun's usual port 9876 if it is free on 127.0.0.1, else one the system picks."""
-    for port in (9876, 0):
+def _free_port(wanted: int | None = None, live: str = "serve") -> int:
+    """The port to serve on: ``wanted`` if no other program holds it on 127.0.0.1 (else a clear
+    error); without one, rerun's usual 9876 if it is free, else one the system picks. Probed
+    as rerun's server binds, with SO_REUSEADDR: the connections of a finished stream waiting
+    out TIME_WAIT do not hold a port."""
+    for port in (9876, 0) if wanted is None else (wanted,):
         with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
             try:
                 probe.bind(("127.0.0.1", port))
             except OSError:
                 continue
             return probe.getsockname()[1]
+    if wanted is not None:
+        raise IcsLabError(f"--live {live}: port {wanted} on 127.0.0.1 is taken by another program; pick another "
+                          "port, or --live serve for a free one")
     raise IcsLabError("--live serve: no free port on 127.0.0.1; give one with --live serve:PORT")

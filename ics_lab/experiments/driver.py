@@ -16,6 +16,7 @@ actions). One step:
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Protocol, Sequence
@@ -81,12 +82,16 @@ class Policy:
 
 class Pacer:
     """Paces a loop to the wall clock: ``factor`` simulated seconds per wall second (1.0: real
-    time, 0.5: half speed, 4: four times faster). Measures the lag, how late each step was
-    ready against its due time (0 while the loop keeps up)."""
+    time, 0.5: half speed, 4: four times faster). A schedule starts at ``pause()`` (the
+    Driver calls it as each problem starts): the k-th step after it is due k * dt / factor
+    wall seconds later. Measures the lag, how late each step was ready against its due time
+    (0 while the loop keeps up; after a slow step the loop catches up, and the steps until
+    it has count as late)."""
 
     def __init__(self, factor: float, clock=time.perf_counter, sleep=time.sleep) -> None:
-        if not factor > 0:
-            raise ConfigError(f"--realtime {factor}: give a speed factor > 0 (1 is real time, 0.5 half speed)")
+        if not (factor > 0 and math.isfinite(factor)):
+            raise ConfigError(f"--realtime {factor}: give a finite speed factor > 0 (1 is real time, 0.5 half "
+                              "speed, 4 four times faster)")
         self.factor = float(factor)
         self._clock, self._sleep = clock, sleep
         self._start: float | None = None
@@ -99,8 +104,8 @@ class Pacer:
     def wait(self, dt: float) -> None:
         """Called after each step of ``dt`` simulated seconds: sleep until it is due."""
         now = self._clock()
-        if self._start is None:
-            self._start = now - dt / self.factor  # the first step was due one step after the start
+        if self._start is None:  # no pause() before: the schedule starts with this step, due now
+            self._start = now - dt / self.factor
         self.simulated += dt
         self.steps += 1
         due = self._start + self.simulated / self.factor
@@ -113,8 +118,9 @@ class Pacer:
         self.late_steps += lag > 0.0
 
     def pause(self) -> None:
-        """Forget the schedule (between problems, or after a pause): the next step starts a new one."""
-        self._start = None
+        """Start a new schedule now (a problem starts, or the loop was paused): the next step is
+        due dt / factor from now, whatever the loop did before."""
+        self._start = self._clock()
         self.simulated = 0.0
 
     def summary(self) -> str:

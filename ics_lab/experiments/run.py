@@ -291,6 +291,10 @@ def run(spec: RunSpec, out: str | Path | None = None, progress=None, overwrite: 
     """
     task, sessions, teachers = build(spec)
     pacer = Pacer(realtime) if realtime is not None else None
+    if live is not None:  # a viewer that does not listen, or a port that is taken, costs nothing
+        from ics_lab.display.rerun import live_address
+
+        live_address(live)
     if out is not None:
         claim_output(Path(out), overwrite)
     recorder = make_recorder(None if out is None else Path(out), record, live, image_interval)
