@@ -8,8 +8,9 @@ for two robots in one arena (each with its own learner and teacher).
 
 ``--baseline REV`` measures another version of ics-lab side by side: the tree of git
 revision REV is unpacked into a temporary folder, and its own copy of this benchmark
-and this one run in turns as fresh processes, ``--repeats`` times each; the medians
-and their ratio are printed (one robot: what both versions can run).
+and this one run in turns as fresh processes (each going first every other time),
+``--repeats`` times each; the medians and their ratio are printed (one robot: what both
+versions can run).
 
     python benchmarks/wall_follow_speed.py [--pairs 12] [--arena square] [--robots 1,2]
     python benchmarks/wall_follow_speed.py --baseline 11de8ea [--repeats 5]
@@ -73,8 +74,9 @@ def baseline(revision: str, pairs: int, arena: str, repeats: int) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         old = _unpack(revision, Path(tmp))
         runs = {"old": [], "new": []}
-        for _ in range(repeats):
-            for which, root in (("old", old), ("new", ROOT)):
+        for repeat in range(repeats):
+            order = (("old", old), ("new", ROOT))
+            for which, root in order if repeat % 2 == 0 else order[::-1]:  # neither always goes first
                 env = {**os.environ, "PYTHONPATH": str(root)}
                 args = [sys.executable, str(root / "benchmarks" / "wall_follow_speed.py"), "--pairs", str(pairs),
                         "--arena", arena] + (["--robots", "1"] if which == "new" else [])

@@ -78,6 +78,7 @@ class Task(dm_env.Environment):
     control_dt: float = 1.0  # seconds of task time per step (the recorder's sim_time, --realtime's pace)
 
     _running = False  # a problem is in progress (reset() was called and no LAST came yet)
+    _sizes: tuple[int, ...] | None = None  # each robot's number of actions, for checking actions
 
     # -- what subclasses implement ------------------------------------------------------
 
@@ -115,14 +116,17 @@ class Task(dm_env.Environment):
         return dm_env.TimeStep(dm_env.StepType.LAST, reward, 0.0 if end == GOAL else 1.0, observations)
 
     def _check(self, actions: Sequence[int]) -> tuple[int, ...]:
-        robots = self.robots
-        if len(actions) != len(robots):
-            raise InputError(f"task {self.name!r}: {len(actions)} actions for {len(robots)} robots; "
+        sizes = self._sizes
+        if sizes is None:  # the robots' action counts, once (robots are set in the subclass's __init__)
+            sizes = self._sizes = tuple(robot.n_actions for robot in self.robots)
+        if len(actions) != len(sizes):
+            raise InputError(f"task {self.name!r}: {len(actions)} actions for {len(sizes)} robots; "
                              "give one action per robot")
-        for action, robot in zip(actions, robots):
-            if not (isinstance(action, (int, np.integer)) and 0 <= action < len(robot.action_names)):
+        for action, size in zip(actions, sizes):
+            if not ((action.__class__ is int or isinstance(action, np.integer)) and 0 <= action < size):
+                robot = self.robots[list(actions).index(action)]
                 raise InputError(f"task {self.name!r}: action {action!r} of {robot.name} is out of range; "
-                                 f"use an integer in 0..{len(robot.action_names) - 1}")
+                                 f"use an integer in 0..{robot.n_actions - 1}")
         return tuple(actions)
 
     def action_spec(self) -> tuple[specs.DiscreteArray, ...]:

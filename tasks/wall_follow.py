@@ -180,12 +180,13 @@ class WallFollow(Task):
 
     def _observe(self) -> tuple[dict[str, np.ndarray], ...]:
         sim, encoder = self.sim, self.encoder
-        self._ir = [sim.ir(i) for i in range(self.n_robots)]
-        self._image = [sim.render(i) for i in range(self.n_robots)] if encoder.needs_camera else None
-        if self._image is None:
-            return tuple({"bits": encoder.encode(ir), "ir": ir} for ir in self._ir)
-        return tuple({"bits": encoder.encode(ir, image), "ir": ir, "camera": image}
-                     for ir, image in zip(self._ir, self._image))
+        robots = range(len(self.robots))
+        self._ir = irs = [sim.ir(i) for i in robots]
+        if not encoder.needs_camera:
+            self._image = None
+            return tuple([{"bits": encoder.encode(ir), "ir": ir} for ir in irs])
+        self._image = images = [sim.render(i) for i in robots]
+        return tuple([{"bits": encoder.encode(ir, image), "ir": ir, "camera": image} for ir, image in zip(irs, images)])
 
     def _reset(self):
         starts = self.sim.starts

@@ -21,6 +21,7 @@ import time
 from dataclasses import dataclass
 from typing import Protocol, Sequence
 
+import dm_env
 import numpy as np
 
 from ics_lab.display.records import Recorder, StepRecord
@@ -28,6 +29,9 @@ from ics_lab.errors import ConfigError
 from ics_lab.ics.session import ProblemStats
 from ics_lab.task import Task
 from ics_lab.teacher import Teacher, View
+
+
+LAST = dm_env.StepType.LAST
 
 
 class Controller(Protocol):
@@ -180,9 +184,11 @@ class Driver:
         steps = 0
         if pacer is not None:
             pacer.pause()
+        alarm = task.alarm
         while True:
             observations = ts.observation
-            views = [View(i, observations[i]["bits"], observations[i], worlds[i], steps, task.alarm(i)) for i in robots]
+            views = [View(i, observation["bits"], observation, world, steps, alarm(i))
+                     for i, observation, world in zip(robots, observations, worlds)]
             actions = [c.step(v) for c, v in zip(controllers, views)]
             clock.step += 1
             if recording:
@@ -191,15 +197,16 @@ class Driver:
             ts = task.step(actions)
             steps += 1
             clock.sim_time += dt
-            terminal = ts.step_type.last() and ts.discount == 0.0
+            last = ts.step_type is LAST
+            terminal = last and ts.discount == 0.0
             rewards = ts.reward
             if recording:
                 recorder.rewards(rewards)
-            for c, r in zip(controllers, rewards):
+            for c, r in zip(controllers, rewards.tolist()):
                 c.reward(r, terminal)
             if pacer is not None:
                 pacer.wait(dt)
-            if ts.step_type.last():
+            if last:
                 return Outcome(steps, terminal, [c.end_problem(terminal) for c in controllers])
 
     def _record(self, i: int, view: View, action: int, mode: str) -> None:

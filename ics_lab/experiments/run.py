@@ -1,10 +1,12 @@
-"""One run: a task, a teacher, a seed, N problems; its results table and learned population.
+"""One run: a task, its robots' teachers, a seed, N problems; its results table and learned populations.
 
 The protocol is the standard one of XCS on multi-step problems: each explore
 problem (random actions, learning, teaching allowed) is followed by an exploit
 problem (greedy, no learning, no teaching) that measures performance.
 ``problems`` counts the pairs, so ``problem`` k of the table has one explore
-and one exploit row.
+and one exploit row per robot. Every robot has its own session (learner, teacher,
+teaching budget, random streams); the driver (``ics_lab.experiments.driver``) steps
+them together.
 """
 
 from __future__ import annotations
@@ -178,10 +180,9 @@ def claim_output(out: Path, overwrite: bool) -> None:
 
 def build(spec: RunSpec) -> tuple[Task, list[Session], list[str]]:
     """The task, one session per robot (its learner, teacher and budget) and each robot's
-    teacher spec, seeded from
-    ``spec.seed`` alone: the task, robot 0's learner and robot 0's teacher draw from the
-    first three streams spawned from the seed, robot i's learner and teacher from the
-    next two each (so a one-robot run draws exactly what it always did)."""
+    teacher spec, seeded from ``spec.seed`` alone: the task, robot 0's learner and robot
+    0's teacher draw from the first three streams spawned from the seed, robot i's learner
+    and teacher from the next two each (so a one-robot run draws exactly what it always did)."""
     spec.validate()
     task_cls = load_task(spec.task)
     root = np.random.default_rng(spec.seed)
