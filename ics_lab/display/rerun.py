@@ -177,6 +177,7 @@ class RerunRecorder(Recorder):
             raise IcsLabError(f"--live {live}: cannot stream there ({exc}); pick another port "
                               "(serve:PORT), or --live serve for a free one") from None
         self._columns: dict[int, StepColumns] = {}  # per robot
+        self._full = False  # a robot's columns are full: send
         self._figures: list[tuple] = []
         self._images: list[tuple] = []
         self._image_bytes = 0
@@ -270,25 +271,28 @@ class RerunRecorder(Recorder):
                                   "length of a ray that sees nothing (rays are (starts, directions, lengths))")
             columns = self._columns[record.robot] = StepColumns(record, FLUSH_STEPS)
         columns.add(record)
+        self._full |= columns.full
         if record.image is not None:
             self._images.append((record.robot, record.step, record.sim_time, record.problem, record.image))
             self._image_bytes += record.image.nbytes
 
     def rewards(self, rewards: np.ndarray) -> None:
+        values = rewards.tolist()
         for robot, columns in self._columns.items():
-            columns.reward.append(float(rewards[robot]))
+            columns.reward.append(values[robot])
         if self._due():
             self._flush()
 
     def _due(self) -> bool:
         """Whether the buffered steps are sent now: every FLUSH_STEPS steps, when the camera
         frames fill FLUSH_IMAGE_BYTES, and when streaming live every LIVE_SECONDS."""
-        if self.live and time.perf_counter() - self._last_send >= LIVE_SECONDS:
+        if self._full or self._image_bytes >= FLUSH_IMAGE_BYTES:
             return True
-        return self._image_bytes >= FLUSH_IMAGE_BYTES or any(c.full for c in self._columns.values())
+        return self.live and time.perf_counter() - self._last_send >= LIVE_SECONDS
 
     def _flush(self) -> None:
         self._last_send = time.perf_counter()
+        self._full = False
         for robot, columns in self._columns.items():
             if columns.n:
                 self._last_step = int(columns.step[columns.n - 1])
