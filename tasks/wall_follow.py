@@ -8,9 +8,10 @@ with their IR sensors (a robot in the way reads like a wall), and touches betwee
 robots are counted.
 
 - Actions: forward, veer left, veer right, spin left, spin right (wheel speeds below).
-- Observation: the encoder's bits (IR levels, optionally camera thirds) and the raw
-  IR ranges.
-- Reward: 100 at a step that ends with the side IR range inside the band and the
+- Observation per robot: ``bits`` (the encoder's: IR levels, optionally camera
+  thirds), ``ir`` (the 8 ranges in metres) and, with the ir+camera encoder, ``camera``
+  (its image).
+- Reward (per robot): 100 at a step that ends with the side IR range inside the band and the
   robot moving forward (faster than 4 cm/s), else 0.
 - Termination: none; an episode is cut after ``episode_steps`` control steps
   (discount 1 at the cut).
@@ -19,8 +20,6 @@ robots are counted.
   ``perimeter`` (share of the walls' length the robot followed within 10 cm),
   ``robot_contacts`` (touches of another robot; 0 with one robot). Every figure is
   per robot.
-- Observation per robot: ``bits``, ``ir`` (the 8 ranges in metres) and, with the
-  ir+camera encoder, ``camera`` (its image).
 """
 
 from __future__ import annotations

@@ -164,6 +164,9 @@ class Driver:
         self.task = task
         self.controllers = list(controllers)
         self.recorder = recorder if recorder is not None else Recorder()
+        if self.recorder.active and not all(hasattr(c, "xcs") for c in self.controllers):
+            raise ConfigError("a recording shows each robot's rules: record runs whose robots are learners "
+                              "(sessions), not policies without rules")
         self.pacer = pacer
         self.clock = Clock()
 
