@@ -43,7 +43,7 @@ def test_taught_robot_follows_walls_like_its_teacher_also_in_a_new_room(tmp_path
     population = str(tmp_path / "population.npz")
     for arena in ("square", "lshape"):
         task = RunSpec("wall_follow", task_options={"arena": arena})
-        learned = evaluate(task, population, episodes=4)["in_band"]
-        teacher = evaluate(task, "wall_follower", episodes=4)["in_band"]
-        random = evaluate(task, "random", episodes=4)["in_band"]
+        learned = evaluate(task, population, episodes=4)["robot0"]["in_band"]
+        teacher = evaluate(task, "wall_follower", episodes=4)["robot0"]["in_band"]
+        random = evaluate(task, "random", episodes=4)["robot0"]["in_band"]
         assert learned >= 5 * random and learned >= 0.8 * teacher, (arena, learned, teacher, random)
