@@ -94,19 +94,11 @@ def _realtime(text) -> float | None:
 
 
 def _live(text: str | None) -> str | None:
-    """--live WHERE, its form checked before anything runs or is written (whether a viewer
-    listens at a URL, or a port is free to serve on, is checked as the run starts)."""
-    if text is None:
-        return None
-    from ics_lab.display.rerun import LIVE_FORMS, LIVE_SERVE, LIVE_URL, _port
+    """--live WHERE, its form checked before anything runs or is written."""
+    if text is not None:
+        from ics_lab.display.rerun import check_live_form
 
-    serve = LIVE_SERVE.fullmatch(text)
-    url = None if serve else LIVE_URL.fullmatch(text)
-    if not (serve or url):
-        raise ConfigError(f"--live {text}: {LIVE_FORMS}")
-    port = serve.group(1) if serve else url.group(1)
-    if port is not None:
-        _port(port, text)
+        check_live_form(text)
     return text
 
 

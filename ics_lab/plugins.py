@@ -154,9 +154,6 @@ class TeacherSpec:
         return teacher
 
 
-ROBOT_SEPARATORS = "+,"  # between the teachers of a run's robots (compare's --teachers: + only)
-
-
 def parse_teachers(text: str, robots: list[str]) -> list[TeacherSpec]:
     """One teacher spec per robot, from a run's ``--teacher`` text.
 
@@ -183,7 +180,9 @@ def parse_teachers(text: str, robots: list[str]) -> list[TeacherSpec]:
             named[robot] = spec.strip()
     if named:
         if len(named) != len(parts):
-            raise ConfigError(f"--teacher {text!r}: name every robot (robot0=oracle+robot1=none) or none of them")
+            raise ConfigError(f"--teacher {text!r} names the robots of some parts only: name the robot of every "
+                              "part (robot1=none+robot0=oracle; robots not named get none), or give the teachers "
+                              "in the robots' order")
         return [parse_teacher(named.get(robot, "none")) for robot in robots]
     if len(parts) == 1:
         return [parse_teacher(parts[0])] * len(robots)
@@ -192,13 +191,6 @@ def parse_teachers(text: str, robots: list[str]) -> list[TeacherSpec]:
                           f"robot{'s' if len(robots) != 1 else ''} "
                           f"({', '.join(robots)}): give one, or one per robot")
     return [parse_teacher(part) for part in parts]
-
-
-def teachers_text(specs: list[TeacherSpec]) -> str:
-    """The canonical text of a run's teachers: one spec when every robot has the same, else
-    each robot's in order, joined by +."""
-    texts = [spec.text for spec in specs]
-    return texts[0] if len(set(texts)) == 1 else "+".join(texts)
 
 
 def parse_teacher(text: str) -> TeacherSpec:

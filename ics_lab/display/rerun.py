@@ -443,6 +443,18 @@ class RerunRecorder(Recorder):
             self.tmp_path.replace(self.path)
 
 
+def check_live_form(live: str) -> None:
+    """The form of a --live value (serve, serve:PORT or a localhost URL), checked without
+    touching the network: whether a viewer listens, or a port is free, ``live_address`` tells."""
+    serve = LIVE_SERVE.fullmatch(live)
+    url = None if serve else LIVE_URL.fullmatch(live)
+    if not (serve or url):
+        raise IcsLabError(f"--live {live}: {LIVE_FORMS}")
+    port = serve.group(1) if serve else url.group(1)
+    if port is not None:
+        _port(port, live)
+
+
 def live_address(live: str) -> tuple[bool, int]:
     """Check a --live value before anything is written: (serve, port). ``serve`` or
     ``serve:PORT``: host a stream on 127.0.0.1 that viewers connect to (a free port, or
@@ -453,7 +465,7 @@ def live_address(live: str) -> tuple[bool, int]:
         return True, _free_port(None if serve.group(1) is None else _port(serve.group(1), live), live)
     match = LIVE_URL.fullmatch(live)
     if not match:
-        raise IcsLabError(f"--live {live!r}: {LIVE_FORMS}")
+        raise IcsLabError(f"--live {live}: {LIVE_FORMS}")
     port = _port(match.group(1), live)
     try:
         socket.create_connection(("127.0.0.1", port), timeout=1.0).close()
