@@ -251,7 +251,7 @@ def test_one_of_each_id_and_the_inverse_match_numpy_unique():
 
 
 def test_rerun_verifies_the_recordings(tmp_path):
-    """rerun's own checker reads every chunk of both recordings against rerun's schemas."""
+    """rerun's own checker reads every chunk of the recordings against rerun's schemas."""
     from ics_lab.display.viewer import rerun_binary
 
     env = {**os.environ, "RERUN_ANALYTICS": "0"}
@@ -259,6 +259,9 @@ def test_rerun_verifies_the_recordings(tmp_path):
     out = tmp_path / "w"
     run(WOODS2, out, record=True)
     run(ROBOT, tmp_path / "r", record=True)
-    proc = subprocess.run([rerun_binary(), "rrd", "verify", str(out / "run.rrd"), str(tmp_path / "r" / "run.rrd")],
-                          env=env, capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0 and "2 files verified without error" in proc.stdout + proc.stderr, proc.stderr
+    two = RunSpec("wall_follow", "wall_follower,none", problems=1, task_options={"episode_steps": 20, "robots": 2})
+    run(two, tmp_path / "two", record=True)  # a blueprint with a tab per robot, entities of both
+    files = [str(out / "run.rrd"), str(tmp_path / "r" / "run.rrd"), str(tmp_path / "two" / "run.rrd")]
+    proc = subprocess.run([rerun_binary(), "rrd", "verify", *files], env=env, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0 and "3 files verified without error" in proc.stdout + proc.stderr, proc.stderr
