@@ -145,10 +145,16 @@ def test_compare_summarises_each_robot(tmp_path):
                   ("wall_follower+none", "none"), 2)
     text = compare(sweep, tmp_path, workers=1, quiet=True)
     summary = pq.read_table(tmp_path / "summary.parquet").to_pydict()
-    units = set(summary["teacher"])
-    assert units == {"wall_follower+none robot0", "wall_follower+none robot1", "none robot0", "none robot1"}
+    units = set(zip(summary["teacher"], summary["group"]))
+    assert units == {("wall_follower+none", "robot0"), ("wall_follower+none", "robot1"), ("none", "robot0"),
+                     ("none", "robot1")}
     assert set(summary["runs"]) == {2}  # each robot of each of the 2 runs once
     assert "wall_follower+none robot1" in text and (tmp_path / "curves.png").is_file()
+    tests = pq.read_table(tmp_path / "tests.parquet").to_pydict()
+    # one family per robot: each robot's teachers against each other, never robot0 against robot1
+    assert set(zip(tests["group"], tests["teacher_a"], tests["teacher_b"])) == {
+        ("robot0", "wall_follower+none", "none"), ("robot1", "wall_follower+none", "none")}
+    assert "robot1: wall_follower+none vs none" in text
     results = pq.read_table(tmp_path / "results.parquet").to_pydict()
     assert len(results["robot"]) == 2 * 2 * 2 * 2 * 2  # teachers x seeds x problems x modes x robots
 
@@ -251,3 +257,24 @@ def test_views_carry_the_alarm_near_an_obstacle(monkeypatch):
     assert {robot for robot, _, _ in seen} == {0, 1}
     assert any(alarm for _, alarm, _ in seen)
     assert all((alarm is not None) == (near < 0.01) for _, alarm, near in seen)
+
+
+def test_robots_of_one_role_are_pooled_per_run():
+    """Summaries by role (a task's group_by) average the robots of that role within each run,
+    so that a run counts once; by robot, each robot is its own line."""
+    import pyarrow as pa
+
+    from ics_lab.experiments.summary import curves
+
+    rows = {"run_id": [], "teacher": [], "robot": [], "role": [], "problem": [], "mode": [], "steps": []}
+    for run_id, offset in (("a", 0.0), ("b", 10.0)):
+        for problem in (1, 2):
+            for robot, role, steps in (("robot0", "field", 1.0), ("robot1", "field", 3.0), ("robot2", "keeper", 7.0)):
+                for name, value in zip(rows, (run_id, "t", robot, role, problem, "exploit", steps + offset)):
+                    rows[name].append(value)
+    table = pa.table(rows)
+    by_role = curves(table, "steps", window=1, group_by="role")
+    assert by_role["t field"].tolist() == [[2.0, 2.0], [12.0, 12.0]]  # 2 runs, each the mean of its 2 robots
+    assert by_role["t keeper"].tolist() == [[7.0, 7.0], [17.0, 17.0]]
+    by_robot = curves(table, "steps", window=1)
+    assert sorted(by_robot) == ["t robot0", "t robot1", "t robot2"] and by_robot["t robot1"].shape == (2, 2)

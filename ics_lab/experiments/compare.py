@@ -23,7 +23,7 @@ import pyarrow as pa
 from ics_lab.errors import ConfigError
 from ics_lab.experiments.results import read_table, to_arrow, write_table
 from ics_lab.experiments.stats import bootstrap_interval, holm, mann_whitney
-from ics_lab.experiments.summary import WINDOW, mean_interval, milestones_for, moving_average, series_keys, unit_labels
+from ics_lab.experiments.summary import WINDOW, label, mean_interval, milestones_for, moving_average, pooled, series
 from ics_lab.experiments.sweep import Sweep, SweepResult, execute_sweep, option_values
 from ics_lab.files import atomic_path
 from ics_lab.plugins import load_task
@@ -46,64 +46,60 @@ def collect(out: Path, sweep: Sweep) -> pa.Table:
     return table.replace_schema_metadata(to_arrow({"x": [0]}).schema.metadata)
 
 
-def run_curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: str = "robot") -> dict[tuple[str, str], dict]:
-    """Per (setting, teacher), runs x exploit problems arrays: ``curves`` (the metric's
-    moving average), ``teachings`` and ``taught_steps`` (used so far in the run). In a
-    table of several robots, "teacher" is the teacher with the robot (or its role or
-    team, as the task's ``group_by`` says) beside it, and each robot of a run is a row."""
-    columns = {name: table[name].to_pylist() for name in ("setting", "mode")}
-    units = unit_labels(table, group_by)
-    keys = series_keys(table)
+def run_curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: str = "robot") -> dict[tuple, dict]:
+    """Per (setting, group, teacher), runs x exploit problems arrays: ``curves`` (the
+    metric's moving average), ``teachings`` and ``taught_steps`` (used so far in the run,
+    by the group's robots). The group is "" in a table of one robot, else the robot (or
+    its role or team, as the task's ``group_by`` says): each robot of a run is a row, or
+    the robots of one role in a run pooled into one."""
     values = table[metric].to_numpy(zero_copy_only=False).astype(float)
-    problems = table["problem"].to_numpy()
     teachings = table["teachings"].to_numpy().astype(float)
     taught = table["taught_steps"].to_numpy().astype(float)
-    rows_of: dict[tuple[str, str], dict] = {}
-    for i, (setting, unit, key, mode) in enumerate(zip(columns["setting"], units, keys, columns["mode"])):
-        if mode == "exploit":
-            rows_of.setdefault((setting, unit), {}).setdefault(key, []).append(i)
     out = {}
-    for key, runs in rows_of.items():
-        ordered = [np.array(rows)[np.argsort(problems[rows], kind="stable")] for rows in runs.values()]
-        length = min(len(rows) for rows in ordered)
-        out[key] = {"curves": np.array([moving_average(values[rows], window)[:length] for rows in ordered]),
-                    "teachings": np.array([teachings[rows][:length] for rows in ordered]),
-                    "taught_steps": np.array([taught[rows][:length] for rows in ordered])}
+    for key, runs in series(table, group_by).items():
+        found = {name: [pooled(column, problems, rows) for problems, rows in runs.values()]
+                 for name, column in (("curves", values), ("teachings", teachings), ("taught_steps", taught))}
+        length = min(len(line) for line in found["curves"])
+        out[key] = {"curves": np.array([moving_average(line, window)[:length] for line in found["curves"]]),
+                    "teachings": np.array([line[:length] for line in found["teachings"]]),
+                    "taught_steps": np.array([line[:length] for line in found["taught_steps"]])}
     return out
 
 
 def summarize_sweep(table: pa.Table, metrics, milestones, group_by: str = "robot") -> list[dict]:
     rows = []
     for metric in metrics:
-        for (setting, teacher), group in run_curves(table, metric, group_by=group_by).items():
-            curves = group["curves"]
+        for (setting, group, teacher), found in run_curves(table, metric, group_by=group_by).items():
+            curves = found["curves"]
             for k in milestones:
                 if k > curves.shape[1]:
                     continue
                 mean, low, high = bootstrap_interval(curves[:, k - 1])
-                rows.append({"setting": setting, "teacher": teacher, "metric": metric, "problem": k,
+                rows.append({"setting": setting, "group": group, "teacher": teacher, "metric": metric, "problem": k,
                              "runs": curves.shape[0], "mean": mean, "ci_low": low, "ci_high": high,
                              # the effort spent up to problem k, mean over runs
-                             "teachings": float(group["teachings"][:, k - 1].mean()),
-                             "taught_steps": float(group["taught_steps"][:, k - 1].mean())})
+                             "teachings": float(found["teachings"][:, k - 1].mean()),
+                             "taught_steps": float(found["taught_steps"][:, k - 1].mean())})
     return rows
 
 
 def pairwise_tests(table: pa.Table, metric: str, milestones, lower_is_better: bool, group_by: str = "robot"
                    ) -> list[dict]:
-    groups = run_curves(table, metric, group_by=group_by)
+    """Every pair of teachers, per setting and group (robot or role) and milestone: a family of
+    tests, Holm-adjusted; robots are never tested against each other."""
+    found = run_curves(table, metric, group_by=group_by)
     rows = []
-    for setting in dict.fromkeys(s for s, _ in groups):
-        teachers = [t for s, t in groups if s == setting]
+    for setting, group in dict.fromkeys((s, g) for s, g, _ in found):
+        teachers = [t for s, g, t in found if (s, g) == (setting, group)]
         for k in milestones:
             family = []
             for a, b in itertools.combinations(teachers, 2):
-                ca, cb = groups[(setting, a)]["curves"], groups[(setting, b)]["curves"]
+                ca, cb = found[(setting, group, a)]["curves"], found[(setting, group, b)]["curves"]
                 if k > min(ca.shape[1], cb.shape[1]):
                     continue
                 test = mann_whitney(ca[:, k - 1], cb[:, k - 1])
-                family.append({"setting": setting, "metric": metric, "problem": k, "teacher_a": a, "teacher_b": b,
-                               **test})
+                family.append({"setting": setting, "group": group, "metric": metric, "problem": k, "teacher_a": a,
+                               "teacher_b": b, **test})
             for row, adjusted in zip(family, holm([r["p"] for r in family])):
                 row["p_holm"] = float(adjusted)
                 better = ""
@@ -115,16 +111,16 @@ def pairwise_tests(table: pa.Table, metric: str, milestones, lower_is_better: bo
     return rows
 
 
-SUMMARY_COLUMNS = ("setting", "teacher", "metric", "problem", "runs", "mean", "ci_low", "ci_high", "teachings",
+SUMMARY_COLUMNS = ("setting", "group", "teacher", "metric", "problem", "runs", "mean", "ci_low", "ci_high", "teachings",
                    "taught_steps")
-TEST_COLUMNS = ("setting", "metric", "problem", "teacher_a", "teacher_b", "n_a", "n_b", "median_a", "median_b",
+TEST_COLUMNS = ("setting", "group", "metric", "problem", "teacher_a", "teacher_b", "n_a", "n_b", "median_a", "median_b",
                 "U", "p", "prob_a_greater", "rank_biserial", "p_holm", "better")
 
 
 def _rows_table(rows: list[dict], names: tuple[str, ...]) -> pa.Table:
     """The rows as a table with these columns (also when there is no row: one teacher, no pair)."""
     if not rows:
-        types = {"setting": pa.string(), "teacher": pa.string(), "metric": pa.string(), "teacher_a": pa.string(),
+        types = {"setting": pa.string(), "group": pa.string(), "teacher": pa.string(), "metric": pa.string(), "teacher_a": pa.string(),
                  "teacher_b": pa.string(), "better": pa.string(), "problem": pa.int64(), "runs": pa.int64(),
                  "n_a": pa.int64(), "n_b": pa.int64()}
         return to_arrow({name: pa.array([], types.get(name, pa.float64())) for name in names})
@@ -133,17 +129,17 @@ def _rows_table(rows: list[dict], names: tuple[str, ...]) -> pa.Table:
 
 def plot_sweep_curves(table: pa.Table, metric: str, path: Path, title: str, group_by: str = "robot") -> None:
     plt = _pyplot()
-    groups = run_curves(table, metric, group_by=group_by)
-    settings = list(dict.fromkeys(s for s, _ in groups))
+    found = run_curves(table, metric, group_by=group_by)
+    settings = list(dict.fromkeys(s for s, _, _ in found))
     fig, axes = _panels(plt, len(settings))
     for ax, setting in zip(axes, settings):
-        for (s, teacher), group in groups.items():
+        for (s, group, teacher), lines in found.items():
             if s != setting:
                 continue
-            curves = group["curves"]
+            curves = lines["curves"]
             x = np.arange(1, curves.shape[1] + 1)
             bands = np.array([mean_interval(curves[:, i]) for i in range(curves.shape[1])])
-            ax.plot(x, bands[:, 0], label=f"{teacher} ({curves.shape[0]} runs)")
+            ax.plot(x, bands[:, 0], label=f"{label(teacher, group)} ({curves.shape[0]} runs)")
             ax.fill_between(x, bands[:, 1], bands[:, 2], alpha=0.25)
         ax.set_xlabel("exploit problem")
         ax.set_ylabel(metric)
@@ -158,24 +154,24 @@ def plot_sweep_curves(table: pa.Table, metric: str, path: Path, title: str, grou
 def plot_effort(table: pa.Table, metric: str, milestones, path: Path, title: str, group_by: str = "robot") -> None:
     """Per setting, a panel at the first and at the last milestone: the metric against taught steps."""
     plt = _pyplot()
-    groups = run_curves(table, metric, group_by=group_by)
-    settings = list(dict.fromkeys(s for s, _ in groups))
+    found = run_curves(table, metric, group_by=group_by)
+    settings = list(dict.fromkeys(s for s, _, _ in found))
     ks = list(dict.fromkeys((min(milestones), max(milestones))))
     panels = [(setting, k) for setting in settings for k in ks]
     fig, axes = _panels(plt, len(panels), cols=len(ks))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    teachers = list(dict.fromkeys(t for _, t in groups))
+    units = list(dict.fromkeys((g, t) for _, g, t in found))
     for ax, (setting, k) in zip(axes, panels):
-        for (s, teacher), group in groups.items():
-            if s != setting or k > group["curves"].shape[1]:
+        for (s, group, teacher), lines in found.items():
+            if s != setting or k > lines["curves"].shape[1]:
                 continue
-            colour = colours[teachers.index(teacher) % len(colours)]
-            y = group["curves"][:, k - 1]
-            x = group["taught_steps"][:, k - 1]
+            colour = colours[units.index((group, teacher)) % len(colours)]
+            y = lines["curves"][:, k - 1]
+            x = lines["taught_steps"][:, k - 1]
             ax.scatter(x, y, color=colour, alpha=0.5, s=18)
             mean, low, high = bootstrap_interval(y)
             ax.errorbar([x.mean()], [mean], yerr=[[mean - low], [high - mean]] if low == low else None,
-                        color=colour, marker="D", capsize=4, label=teacher)
+                        color=colour, marker="D", capsize=4, label=label(teacher, group))
         ax.set_xlabel(f"taught steps used up to problem {k}")
         ax.set_ylabel(f"{metric} at exploit problem {k}")
         ax.grid(linestyle=":", linewidth=0.6)
@@ -220,33 +216,39 @@ def format_comparison(summary: list[dict], tests: list[dict], metric: str, lower
         lines.append(f"{setting or 'all runs'}: {metric} ({goal}; at k: the mean over exploit problems "
                      f"k-{WINDOW - 1}..k, 1..k for k < {WINDOW}; 95% bootstrap interval over runs; teaching "
                      f"effort: the mean used up to k={max(milestones)})")
-        width = max([22] + [len(r["teacher"]) + 2 for r in rows])
+        width = max([22] + [len(label(r["teacher"], r["group"])) + 2 for r in rows])
         lines.append(f"  {'teacher':<{width}}{'runs':>5}" + "".join(f"{'k=' + str(k):>24}" for k in milestones)
                      + f"{'teachings':>11}{'taught steps':>14}")
-        for teacher in dict.fromkeys(r["teacher"] for r in rows if r["setting"] == setting):
-            cells = {r["problem"]: r for r in rows if r["setting"] == setting and r["teacher"] == teacher}
+        for group, teacher in dict.fromkeys((r["group"], r["teacher"]) for r in rows if r["setting"] == setting):
+            cells = {r["problem"]: r for r in rows
+                     if (r["setting"], r["group"], r["teacher"]) == (setting, group, teacher)}
             last = cells[max(cells)]
             text = "".join(f"{_cell(cells.get(k)):>24}" for k in milestones)
-            lines.append(f"  {teacher:<{width}}{last['runs']:>5}{text}{last['teachings']:>11.1f}"
+            lines.append(f"  {label(teacher, group):<{width}}{last['runs']:>5}{text}{last['teachings']:>11.1f}"
                          f"{last['taught_steps']:>14.1f}")
         pairs = [t for t in tests if t["setting"] == setting]
         if pairs:
-            lines.append("  Mann-Whitney U tests (two-sided; p Holm-adjusted over the pairs; A = P(a > b); "
-                         f"* p < {ALPHA}):")
-            names = list(dict.fromkeys(f"{t['teacher_a']} vs {t['teacher_b']}" for t in pairs))
+            several = any(t["group"] for t in pairs)
+            lines.append("  Mann-Whitney U tests (two-sided; p Holm-adjusted over the pairs"
+                         f"{' of one robot' if several else ''}; A = P(a > b); * p < {ALPHA}):")
+
+            def name(t: dict) -> str:
+                return f"{t['group'] + ': ' if t['group'] else ''}{t['teacher_a']} vs {t['teacher_b']}"
+
+            names = list(dict.fromkeys(name(t) for t in pairs))
             width = max(24, max(len(n) for n in names) + 2)
             lines.append(f"  {'':<{width}}" + "".join(f"{'k=' + str(k):>20}" for k in milestones))
-            for name in names:
-                cells = {t["problem"]: t for t in pairs if f"{t['teacher_a']} vs {t['teacher_b']}" == name}
+            for pair in names:
+                cells = {t["problem"]: t for t in pairs if name(t) == pair}
                 text = "".join(f"{_test_cell(cells.get(k)):>20}" for k in milestones)
-                lines.append(f"  {name:<{width}}{text}")
+                lines.append(f"  {pair:<{width}}{text}")
             verdicts = {}
             for t in pairs:
                 if t["better"]:
                     other = t["teacher_b"] if t["better"] == t["teacher_a"] else t["teacher_a"]
-                    verdicts.setdefault((t["better"], other), []).append(str(t["problem"]))
-            for (better, other), ks in verdicts.items():
-                lines.append(f"  {better} is better than {other} at k={', '.join(ks)}")
+                    verdicts.setdefault((t["group"], t["better"], other), []).append(str(t["problem"]))
+            for (group, better, other), ks in verdicts.items():
+                lines.append(f"  {group + ': ' if group else ''}{better} is better than {other} at k={', '.join(ks)}")
             if not verdicts:
                 lines.append("  no significant difference between teachers")
         lines.append("")

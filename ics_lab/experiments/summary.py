@@ -48,47 +48,59 @@ def mean_interval(samples: np.ndarray, level: float = 0.95) -> tuple[float, floa
     return mean, mean - half, mean + half
 
 
-def unit_labels(table: pa.Table, group_by: str = "robot") -> list[str]:
-    """What a summary row stands for, per table row: the teacher, and in a table of
-    several robots the robot (or its ``group_by`` column: role, team) beside it."""
-    teachers = table["teacher"].to_pylist()
+def groups(table: pa.Table, group_by: str = "robot") -> list[str]:
+    """Per row, the group it is summarised in: "" in a table of one robot; else its robot,
+    or its role or team where the task summarises by those (``Task.group_by``)."""
     column = group_by if group_by in table.column_names else "robot"
     if column not in table.column_names:
-        return teachers
-    groups = table[column].to_pylist()
-    if len(set(groups)) < 2:
-        return teachers
-    return [f"{teacher} {group}" for teacher, group in zip(teachers, groups)]
+        return [""] * table.num_rows
+    values = table[column].to_pylist()
+    return [""] * len(values) if len(set(values)) < 2 else values
 
 
-def series_keys(table: pa.Table) -> list:
-    """Per table row, the series it belongs to: one run's robot."""
-    run_ids = table["run_id"].to_pylist()
-    if "robot" not in table.column_names:
-        return run_ids
-    return list(zip(run_ids, table["robot"].to_pylist()))
+def label(teacher: str, group: str) -> str:
+    """How a summary line is named: the teacher, and the group beside it in a table of several."""
+    return f"{teacher} {group}" if group else teacher
+
+
+def series(table: pa.Table, group_by: str = "robot") -> dict[tuple, dict[tuple, tuple]]:
+    """The exploit rows as learning series: {(setting, group, teacher): {(run_id, group):
+    (problems, rows)}}, each series in problem order. The robots of one group in one run
+    make one series (``rows`` then holds several rows per problem, pooled by ``pooled``)."""
+    settings = table["setting"].to_pylist() if "setting" in table.column_names else [""] * table.num_rows
+    teachers, run_ids, modes = (table[name].to_pylist() for name in ("teacher", "run_id", "mode"))
+    problems = table["problem"].to_numpy()
+    out: dict[tuple, dict[tuple, list]] = {}
+    for i, (setting, group, teacher, run_id, mode) in enumerate(zip(settings, groups(table, group_by), teachers,
+                                                                   run_ids, modes)):
+        if mode == "exploit":
+            out.setdefault((setting, group, teacher), {}).setdefault((run_id, group), []).append(i)
+    return {key: {run: _ordered(problems, np.array(rows)) for run, rows in runs.items()} for key, runs in out.items()}
+
+
+def _ordered(problems: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    order = np.argsort(problems[rows], kind="stable")
+    return problems[rows][order], rows[order]
+
+
+def pooled(values: np.ndarray, problems: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """A series' values per problem: the mean over its rows of each problem (one row each,
+    unless robots of one group are pooled)."""
+    unique, inverse = np.unique(problems, return_inverse=True)
+    if len(unique) == len(rows):
+        return values[rows]
+    return np.bincount(inverse, weights=values[rows]) / np.bincount(inverse)
 
 
 def curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: str = "robot") -> dict[str, np.ndarray]:
     """Per teacher (and robot, in a table of several), a (runs x exploit problems) array of
     the metric's moving average."""
-    exploit = table.filter(pc.equal(table["mode"], "exploit"))
+    values = table[metric].to_numpy(zero_copy_only=False).astype(float)
     out: dict[str, np.ndarray] = {}
-    units = unit_labels(exploit, group_by)
-    keys = series_keys(exploit)
-    values = exploit[metric].to_numpy(zero_copy_only=False).astype(float)
-    problems = exploit["problem"].to_numpy()
-    for unit in dict.fromkeys(units):
-        by_run: dict = {}
-        for i, u in enumerate(units):
-            if u == unit:
-                by_run.setdefault(keys[i], []).append(i)
-        series = []
-        for idx in by_run.values():
-            order = np.argsort(problems[idx])
-            series.append(moving_average(values[np.array(idx)[order]], window))
-        length = min(len(s) for s in series)
-        out[unit] = np.array([s[:length] for s in series])
+    for (_, group, teacher), runs in series(table, group_by).items():
+        lines = [moving_average(pooled(values, problems, rows), window) for problems, rows in runs.values()]
+        length = min(len(line) for line in lines)
+        out[label(teacher, group)] = np.array([line[:length] for line in lines])
     return out
 
 
