@@ -39,7 +39,7 @@ def _add_learning_options(p: argparse.ArgumentParser) -> None:
                    help="a task option (ics-lab tasks shows them); repeatable")
     g.add_argument("--trigger", default="paper", help="when to teach: paper (covering or no accurate rule), "
                    "covering, any (default: paper)")
-    g.add_argument("--teachings", type=int, default=50, help="teaching budget (default 50; -1: no limit)")
+    g.add_argument("--teachings", type=int, default=50, help="teaching budget of each robot (default 50; -1: no limit)")
     g.add_argument("--steps-per-teaching", type=int, default=3, help="steps of one teaching (default 3)")
     g.add_argument("--taught-condition", default="specific", choices=("specific", "general"),
                    help="taught rules fully specific, or generalised with P_hash (default specific)")
@@ -294,10 +294,11 @@ def parser() -> argparse.ArgumentParser:
                    help="stream the recording live to a rerun viewer on this machine, each step within 0.1 s: "
                    "--live (or serve, serve:PORT) serves it on 127.0.0.1 and prints the URL to connect a viewer "
                    "to; --live rerun+http://127.0.0.1:PORT/proxy sends it to a viewer already listening there "
-                   "(rerun --bind 127.0.0.1 --port PORT); with --record, the file is written too")
+                   "(rerun --bind 127.0.0.1 --port PORT); with --record, the file is written too. Put it after TASK, or write "
+                   "--live=WHERE")
     r.add_argument("--realtime", nargs="?", const="1", default=None, metavar="FACTOR",
                    help="pace the run to the wall clock: FACTOR simulated seconds per second (default 1: real "
-                   "time; 0.5 slower, 4 faster); prints how far the loop lagged behind")
+                   "time; 0.5 slower, 4 faster); prints how far the loop lagged behind (after TASK, or --realtime=FACTOR)")
     _add_learning_options(r)
     r.set_defaults(func=cmd_run)
 
@@ -353,7 +354,9 @@ def parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("evaluate", help="greedy episodes of policies: random, a teacher, or a population",
                         description="Run greedy episodes (no learning, no teaching) of each --policy and print "
-                        "the task's metrics: 'random', a teacher spec, or a population (.npz or run folder).")
+                        "the task's metrics: 'random', a teacher spec, or a population (.npz or run folder). In a "
+                        "task of several robots (--option robots=N) every robot follows the policy, a run folder "
+                        "gives each robot its own population, and each robot's metrics are printed.")
     ev.add_argument("task", metavar="TASK")
     ev.add_argument("--policy", action="append", required=True, help="random, a teacher spec, or a population (.npz or run folder); repeatable")
     ev.add_argument("--episodes", type=int, default=5, help="episodes per policy (default 5)")
@@ -368,7 +371,8 @@ def parser() -> argparse.ArgumentParser:
     ag.add_argument("--episodes", type=int, default=4, help="episodes of sampling (default 4)")
     ag.add_argument("--option", action="append", default=[], metavar="NAME=VALUE", help="a task option")
     ag.add_argument("--robot", default=None, metavar="NAME",
-                    help="in a task of several robots, the robot whose populations and states are compared")
+                    help="in a task of several robots, the robot whose populations and states are compared "
+                    "(default robot0)")
     ag.set_defaults(func=cmd_agree)
 
     vw = sub.add_parser("view", help="open a run's recording in the rerun viewer",

@@ -154,6 +154,11 @@ class TeacherSpec:
         return teacher
 
 
+def teacher_parts(text: str) -> list[str]:
+    """The robots' parts of a teachers text, split at + and at commas (``a,b`` = ``a+b``)."""
+    return [part.strip() for part in str(text).replace(",", "+").split("+")]
+
+
 def parse_teachers(text: str, robots: list[str]) -> list[TeacherSpec]:
     """One teacher spec per robot, from a run's ``--teacher`` text.
 
@@ -162,7 +167,7 @@ def parse_teachers(text: str, robots: list[str]) -> list[TeacherSpec]:
     not named get ``none``). Errors name the text and the robots.
     """
     text = text.strip()
-    parts = [p.strip() for p in text.replace(",", "+").split("+")]
+    parts = teacher_parts(text)
     if not all(parts):
         raise ConfigError(f"--teacher {text!r} has an empty part: give one teacher spec per robot, "
                           f"joined by + (robots: {', '.join(robots)})")

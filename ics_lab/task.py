@@ -122,9 +122,9 @@ class Task(dm_env.Environment):
         if len(actions) != len(sizes):
             raise InputError(f"task {self.name!r}: {len(actions)} actions for {len(sizes)} robots; "
                              "give one action per robot")
-        for action, size in zip(actions, sizes):
+        for i, (action, size) in enumerate(zip(actions, sizes)):
             if not ((action.__class__ is int or isinstance(action, np.integer)) and 0 <= action < size):
-                robot = self.robots[list(actions).index(action)]
+                robot = self.robots[i]
                 raise InputError(f"task {self.name!r}: action {action!r} of {robot.name} is out of range; "
                                  f"use an integer in 0..{robot.n_actions - 1}")
         return tuple(actions)

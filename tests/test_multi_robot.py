@@ -234,6 +234,10 @@ def test_every_robot_teacher_is_opened_once_and_closed_even_when_the_run_fails(m
             raise SimulationError("MuJoCo warned")
         return step(self, actions)
 
+    calls.clear()
+    evaluate(RunSpec("wall_follow", task_options={"robots": 2, "episode_steps": 10}), "wall_follower", episodes=1)
+    assert sorted(calls) == [("close", 0), ("close", 1), ("open", 0), ("open", 1)]  # evaluation opens them too
+    calls.clear()
     monkeypatch.setattr(WallFollow, "step", failing)
     with pytest.raises(SimulationError):
         run(spec)

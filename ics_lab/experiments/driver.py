@@ -1,6 +1,7 @@
 """The one rollout loop: a task with N robots, one controller per robot.
 
-Every rollout of the workbench runs here: the problems of a run (a ``Session`` per
+Every rollout of the workbench runs here (``with Driver(...) as driver:`` opens the
+robots' teachers and closes them at the end): the problems of a run (a ``Session`` per
 robot: its learner, teacher and budget), greedy evaluation of policies and the
 sampling of sensor states (a ``Policy`` per robot: a teacher's advice or random
 actions). One step:
@@ -16,6 +17,7 @@ actions). One step:
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from dataclasses import dataclass
@@ -169,6 +171,21 @@ class Driver:
                               "(sessions), not policies without rules")
         self.pacer = pacer
         self.clock = Clock()
+        self._teachers = contextlib.ExitStack()
+
+    def __enter__(self) -> "Driver":
+        """Open every robot's teacher (a device teacher takes its device); ``__exit__`` closes
+        them, however the problems ended."""
+        self._teachers = contextlib.ExitStack()
+        with self._teachers as stack:
+            for c in self.controllers:
+                if c.teacher is not None:
+                    stack.enter_context(c.teacher)
+            self._teachers = stack.pop_all()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._teachers.close()
 
     def run_problem(self, explore: bool, problem: int = 0) -> Outcome:
         """One problem from reset to its end (``problem`` numbers it on the recorder's timeline)."""

@@ -74,11 +74,12 @@ def evaluate(spec: RunSpec, policy: str, episodes: int = 5, seed: int = 2024) ->
     task_rng, policy_rng = np.random.default_rng(seed).spawn(2)
     task = load_task(spec.task)(task_rng, **spec.task_options)
     try:
-        driver = Driver(task, _controllers(task, policy, policy_rng))
         rows: list[list[dict[str, float]]] = []
-        for _ in range(episodes):
-            outcome = driver.run_problem(explore=False)
-            rows.append([{"steps": float(outcome.steps), **task.problem_metrics(i)} for i in range(task.n_robots)])
+        with Driver(task, _controllers(task, policy, policy_rng)) as driver:
+            for _ in range(episodes):
+                outcome = driver.run_problem(explore=False)
+                rows.append([{"steps": float(outcome.steps), **task.problem_metrics(i)}
+                             for i in range(task.n_robots)])
     finally:
         task.close()
     return {robot.name: {k: float(np.mean([r[i][k] for r in rows])) for k in rows[0][i]}
@@ -94,11 +95,11 @@ def sample_states(spec: RunSpec, episodes: int = 4, seed: int = 12345, robot: in
     task = load_task(spec.task)(task_rng, **spec.task_options)
     try:
         controllers = _controllers(task, task.default_teacher, policy_rng, keep_states=True)
-        driver = Driver(task, controllers)
-        for episode in range(episodes):
-            for c in controllers:
-                c.use_teacher = episode % 2 == 0
-            driver.run_problem(explore=False)
+        with Driver(task, controllers) as driver:
+            for episode in range(episodes):
+                for c in controllers:
+                    c.use_teacher = episode % 2 == 0
+                driver.run_problem(explore=False)
     finally:
         task.close()
     return controllers[robot].seen

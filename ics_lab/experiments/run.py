@@ -11,7 +11,6 @@ them together.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import time
@@ -22,7 +21,7 @@ from typing import Any
 import numpy as np
 
 import ics_lab
-from ics_lab.errors import ConfigError, UnknownNameError, did_you_mean
+from ics_lab.errors import ConfigError, FileFormatError, UnknownNameError, UsageError, did_you_mean
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL, Recorder
 from ics_lab.experiments.driver import Driver, Pacer
 from ics_lab.experiments.results import write_table
@@ -32,7 +31,7 @@ from ics_lab.ics.rgc import RuleGeneration
 from ics_lab.ics.session import Session
 from ics_lab.ics.triggers import TeachingBudget, make_trigger
 from ics_lab.options import OptionSpec, convert
-from ics_lab.plugins import load_task, parse_teachers
+from ics_lab.plugins import load_task, parse_teachers, teacher_parts
 from ics_lab.task import Task
 from ics_lab.xcs import XCS, RandomCovering, XCSConfig
 
@@ -61,13 +60,15 @@ class RunSpec:
 
     def __post_init__(self) -> None:
         # The robots' teachers joined by + (a run's --teacher may join them by commas too).
-        self.teacher = "+".join(part.strip() for part in str(self.teacher).replace(",", "+").split("+"))
+        self.teacher = "+".join(teacher_parts(self.teacher))
 
     @property
     def run_id(self) -> str:
         return f"{self.task}-{self.teacher}{'-' + self.label if self.label else ''}-s{self.seed}"
 
     def validate(self) -> None:
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"--seed {self.seed!r} is invalid: use an integer >= 0")
         if not isinstance(self.problems, int) or self.problems < 1:
             raise ConfigError(f"--problems {self.problems!r} is invalid: use an integer >= 1")
         if self.covering not in COVERINGS:
@@ -88,28 +89,35 @@ class RunResult:
     def xcs(self) -> XCS:
         """The learner of a one-robot run."""
         if len(self.learners) != 1:
-            raise ConfigError(f"this run has {len(self.learners)} robots: take result.learners[i]")
+            raise UsageError(f"this run has {len(self.learners)} robots: take result.learners[i]")
         return self.learners[0]
 
 
 def population_path(path: str | Path, robot: str | None = None) -> Path:
-    """The population file a path stands for: the file itself, or a run folder's
-    (population.npz; with several robots, the one of ``robot``)."""
+    """The population file a path stands for: the file itself, or a run folder's (the one of
+    ``robot`` where the run had several robots; run.json says which file is whose)."""
     path = Path(path)
     if not path.is_dir():
         return path
-    if (path / "population.npz").is_file() and robot in (None, "robot0"):
-        return path / "population.npz"
-    several = sorted(p.name.removeprefix("population-").removesuffix(".npz") for p in path.glob("population-*.npz"))
+    try:
+        files = {r["name"]: r["population"] for r in json.loads((path / "run.json").read_text())["robots"]}
+    except (OSError, ValueError, KeyError, TypeError):  # no run.json (yet): go by the files
+        files = {p.name.removeprefix("population-").removesuffix(".npz"): p.name
+                 for p in sorted(path.glob("population-*.npz"))}
+        if (path / "population.npz").is_file():
+            files = {"robot0": "population.npz", **files}
+    if not files:
+        raise FileFormatError(f"{path}: no population here (no population.npz, and no run.json naming one); "
+                              "give a run folder written by ics-lab run, or a population file")
     if robot is None:
-        if several:
-            raise ConfigError(f"{path}: a run of {len(several)} robots ({', '.join(several)}); name one "
-                              f"(--robot {several[0]}) or give its population file")
-        return path / "population.npz"  # missing: the loader says so
-    if robot not in several:
-        raise ConfigError(f"{path}: no population of robot {robot!r}; the run has "
-                          f"{', '.join(several) or 'one robot (population.npz)'}")
-    return path / f"population-{robot}.npz"
+        if len(files) > 1:
+            raise ConfigError(f"{path}: a run of {len(files)} robots ({', '.join(files)}); name one (--robot "
+                              f"{next(iter(files))}), give its population file, or evaluate them all with the "
+                              "task options of that run (--option robots=...)")
+        return path / next(iter(files.values()))
+    if robot not in files:
+        raise ConfigError(f"{path}: no population of robot {robot!r}; the run has {', '.join(files)}")
+    return path / files[robot]
 
 
 def load_population(path: str | Path, robot: str | None = None) -> XCS:
@@ -301,22 +309,18 @@ def run(spec: RunSpec, out: str | Path | None = None, progress=None, overwrite: 
     recorder = make_recorder(None if out is None else Path(out), record, live, image_interval)
     if announce is not None and getattr(recorder, "live_url", None):
         announce(recorder.live_url)
-    driver = Driver(task, sessions, recorder, pacer)
     start = time.perf_counter()
     try:
-        with contextlib.ExitStack() as stack:
-            for session in sessions:
-                if session.teacher is not None:
-                    stack.enter_context(session.teacher)
+        with Driver(task, sessions, recorder, pacer) as driver:
             recorder.begin_run(task, spec)
             columns = _protocol(spec, task, sessions, teachers, driver, progress)
+        seconds = time.perf_counter() - start
+        recorder.close()
     except BaseException as exc:  # a failed or interrupted run keeps its recording, ending with the reason
         recorder.fail(f"run stopped: {type(exc).__name__}: {exc}")
-        task.close()
         raise
-    seconds = time.perf_counter() - start
-    recorder.close()
-    task.close()
+    finally:
+        task.close()
     result = RunResult(spec, columns, [s.xcs for s in sessions], seconds, tuple(task.summary_metrics),
                        tuple(r.name for r in task.robots), pacer)
     if out is not None:

@@ -38,6 +38,7 @@ from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL
 from ics_lab.errors import ConfigError, IcsLabError, UnknownNameError, did_you_mean
 from ics_lab.experiments.run import MARKERS, RunSpec, build, run, task_options, xcs_overrides
 from ics_lab.files import atomic_path, write_text_atomic
+from ics_lab.plugins import teacher_parts
 
 SWEEP_FORMAT = 1
 BACKENDS = ("local", "ray")
@@ -157,7 +158,7 @@ class Sweep:
     image_interval: int = DEFAULT_IMAGE_INTERVAL
 
     def __post_init__(self) -> None:
-        named = [t.strip() for t in self.teachers if t.strip()]
+        named = ["+".join(teacher_parts(t)) for t in self.teachers if t.strip()]  # as RunSpec spells them
         if not named:
             raise ConfigError("--teachers is empty: name at least one teacher, e.g. none,oracle")
         twice = sorted({t for t in named if named.count(t) > 1})
