@@ -12,13 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ics_lab.xcs.population import ACTION, ERROR, FITNESS, ID, NUMEROSITY, PREDICTION, Population, conditions_to_chars
+from ics_lab.xcs.population import Population, conditions_to_chars
 
 RULE_FIELDS = ("id", "action", "numerosity", "prediction", "error", "fitness")
-# RuleLog copies the population's integer block and the first three rows of its parameter
-# block whole: it relies on this order of the rows, which is the learner's own.
-if (ID, ACTION, NUMEROSITY) != (0, 1, 2) or (PREDICTION, ERROR, FITNESS) != (0, 1, 2):
-    raise ImportError("ics_lab.xcs.rules: the population's row order changed; update RuleLog")
+# RuleLog copies the population's integer block (ID, ACTION, NUMEROSITY) and the first
+# three rows of its parameter block (PREDICTION, ERROR, FITNESS) whole: it relies on that
+# order of the rows, the learner's own (tests/test_display.py compares what it logs with
+# MatchSetView.columns(), which reads the columns by name).
 
 
 @dataclass(slots=True)
