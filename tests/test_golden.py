@@ -36,6 +36,16 @@ def _equal(old: list, new: list) -> bool:
     return old.tolist() == new.tolist()
 
 
+def test_the_physics_engine_is_the_one_the_numbers_were_taken_with():
+    """The robot's numbers depend on MuJoCo's rounding, not only on the loop: pyproject.toml
+    pins the release the data was taken with."""
+    import mujoco
+
+    assert mujoco.__version__ == DATA["taken_with"]["mujoco"], (
+        f"the data was taken with mujoco {DATA['taken_with']['mujoco']}, {mujoco.__version__} is installed: "
+        "install the pinned release (scripts/setup does)")
+
+
 @pytest.mark.parametrize("name", RUNS)
 def test_one_robot_runs_give_the_old_numbers(name):
     entry = DATA[name]
