@@ -159,17 +159,17 @@ def teacher_parts(text: str) -> list[str]:
     return [part.strip() for part in str(text).replace(",", "+").split("+")]
 
 
-def parse_teachers(text: str, robots: list[str]) -> list[TeacherSpec]:
+def parse_teachers(text: str, robots: list[str], option: str = "--teacher") -> list[TeacherSpec]:
     """One teacher spec per robot, from a run's ``--teacher`` text.
 
     ``wall_follower`` teaches every robot; ``wall_follower+none`` (or with commas) gives
     the robots their teachers in order; ``robot1=none+robot0=oracle`` names them (robots
-    not named get ``none``). Errors name the text and the robots.
+    not named get ``none``). Errors name the ``option``, the text and the robots.
     """
     text = text.strip()
     parts = teacher_parts(text)
     if not all(parts):
-        raise ConfigError(f"--teacher {text!r} has an empty part: give one teacher spec per robot, "
+        raise ConfigError(f"{option} {text!r} has an empty part: give one teacher spec per robot, "
                           f"joined by + (robots: {', '.join(robots)})")
     named = {}
     for part in parts:
@@ -178,21 +178,21 @@ def parse_teachers(text: str, robots: list[str]) -> list[TeacherSpec]:
             robot, spec = part.split("=", 1)
             robot = robot.strip()
             if robot not in robots:
-                raise UnknownNameError(f"--teacher {text!r}: no robot named {robot!r}; "
+                raise UnknownNameError(f"{option} {text!r}: no robot named {robot!r}; "
                                        f"this task's robots are {', '.join(robots)}")
             if robot in named:
-                raise ConfigError(f"--teacher {text!r} names {robot} twice: give each robot one teacher")
+                raise ConfigError(f"{option} {text!r} names {robot} twice: give each robot one teacher")
             named[robot] = spec.strip()
     if named:
         if len(named) != len(parts):
-            raise ConfigError(f"--teacher {text!r} names the robots of some parts only: name the robot of every "
+            raise ConfigError(f"{option} {text!r} names the robots of some parts only: name the robot of every "
                               "part (robot1=none+robot0=oracle; robots not named get none), or give the teachers "
                               "in the robots' order")
         return [parse_teacher(named.get(robot, "none")) for robot in robots]
     if len(parts) == 1:
         return [parse_teacher(parts[0])] * len(robots)
     if len(parts) != len(robots):
-        raise ConfigError(f"--teacher {text!r} gives {len(parts)} teachers for {len(robots)} "
+        raise ConfigError(f"{option} {text!r} gives {len(parts)} teachers for {len(robots)} "
                           f"robot{'s' if len(robots) != 1 else ''} "
                           f"({', '.join(robots)}): give one, or one per robot")
     return [parse_teacher(part) for part in parts]

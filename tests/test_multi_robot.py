@@ -131,6 +131,8 @@ def test_the_command_line_two_robot_run_and_its_recording(tmp_path):
         (["run", "wall_follow", "--option", "robots=2", "--teacher", "a,b,c", "--problems", "1", "--out",
           str(tmp_path / "x")], "gives 3 teachers for 2 robots"),
         (["agree", "wall_follow", str(out), str(out), "--option", "robots=2", "--robot", "robot5"], "robot5"),
+        (["compare", "wall_follow", "--option", "robots=2", "--teachers", "none,a+b+c", "--seeds", "1", "--out",
+          str(tmp_path / "cmp")], "--teachers 'a+b+c' gives 3 teachers for 2 robots"),
     ]:
         bad = _cli(*args)
         assert bad.returncode == 2 and needle in bad.stderr and "Traceback" not in bad.stderr, (args, bad.stderr)

@@ -186,7 +186,7 @@ def claim_output(out: Path, overwrite: bool) -> None:
         raise ConfigError(f"--out {out}: cannot write there ({exc.strerror}); pass a writable folder") from None
 
 
-def build(spec: RunSpec) -> tuple[Task, list[Session], list[str]]:
+def build(spec: RunSpec, teacher_option: str = "--teacher") -> tuple[Task, list[Session], list[str]]:
     """The task, one session per robot (its learner, teacher and budget) and each robot's
     teacher spec, seeded from ``spec.seed`` alone: the task, robot 0's learner and robot
     0's teacher draw from the first three streams spawned from the seed, robot i's learner
@@ -197,7 +197,7 @@ def build(spec: RunSpec) -> tuple[Task, list[Session], list[str]]:
     task_rng, *robot_rngs = root.spawn(3)
     task = task_cls(task_rng, **spec.task_options)
     names = [robot.name for robot in task.robots]
-    teacher_specs = parse_teachers(spec.teacher, names)
+    teacher_specs = parse_teachers(spec.teacher, names, teacher_option)  # errors name the option
     for _ in names[1:]:
         robot_rngs += root.spawn(2)
     try:

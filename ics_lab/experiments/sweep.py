@@ -218,7 +218,7 @@ class Sweep:
             if key not in seen:
                 seen.add(key)
                 try:
-                    build(job.spec)[0].close()
+                    build(job.spec, teacher_option="--teachers")[0].close()
                 except IcsLabError as exc:
                     if not job.setting:
                         raise
