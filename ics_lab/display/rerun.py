@@ -460,13 +460,11 @@ def live_address(live: str) -> tuple[bool, int]:
     ``serve:PORT``: host a stream on 127.0.0.1 that viewers connect to (a free port, or
     PORT if no other program holds it); a ``rerun+http://127.0.0.1:PORT/proxy`` URL: send
     to a viewer listening there (it must be listening now). Needs no rerun import."""
+    check_live_form(live)
     serve = LIVE_SERVE.fullmatch(live)
     if serve:
-        return True, _free_port(None if serve.group(1) is None else _port(serve.group(1), live), live)
-    match = LIVE_URL.fullmatch(live)
-    if not match:
-        raise IcsLabError(f"--live {live}: {LIVE_FORMS}")
-    port = _port(match.group(1), live)
+        return True, _free_port(None if serve.group(1) is None else int(serve.group(1)), live)
+    port = int(LIVE_URL.fullmatch(live).group(1))
     try:
         socket.create_connection(("127.0.0.1", port), timeout=1.0).close()
     except OSError:
