@@ -72,8 +72,9 @@ class Task(dm_env.Environment):
     lower_is_better: ClassVar[frozenset[str]] = frozenset({"steps", "system_error", "collisions"})
     baselines: ClassVar[tuple[str, ...]] = ()  # policies `ics-lab run` evaluates beside the learner
     # The column of the results table that summaries of a multi-robot run are split by:
-    # "robot" (each robot on its own), "role" or "team" (robots of one role pooled).
-    group_by: ClassVar[str] = "robot"
+    # "robot" (each robot on its own), "role" or "team" (robots of one role pooled), or a tuple
+    # of columns (grouped by those that vary in the table).
+    group_by: ClassVar[str | tuple[str, ...]] = "robot"
     # The option sets tests/test_conformance.py checks the task with (each a dict of option
     # values; {} is the defaults). Keep them short: a few dozen steps per problem.
     conformance_options: ClassVar[tuple[dict[str, Any], ...]] = ({},)
@@ -150,6 +151,11 @@ class Task(dm_env.Environment):
 
     def world(self, robot: int = 0) -> Any:
         """What a teacher that sees the world may look at (None if the task offers nothing)."""
+        return None
+
+    def states(self, robot: int = 0) -> list[np.ndarray] | None:
+        """Every input state the robot can meet, where the task can list them (a grid world's
+        cells), each once; None where it cannot (a robot's sensors: sample them instead)."""
         return None
 
     def problem_metrics(self, robot: int = 0) -> dict[str, float]:

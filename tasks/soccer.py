@@ -13,7 +13,7 @@ wear their side's colour (magenta for blue, cyan for yellow;
 Control runs at 10 Hz.
 
 - Robots: ``Robot(f"{side}_{role}", ...)``, blue first; roles ``player`` (team_size 1) or
-  ``striker`` and ``goalkeeper`` (team_size 2). Summaries pool robots by role.
+  ``striker`` and ``goalkeeper`` (team_size 2). Summaries pool robots by role (and side, when both sides learn).
 - Actions: forward, veer left, veer right, spin left, spin right (as wall_follow) and back.
 - Observation per robot: ``bits`` (IR levels of the six front and side sensors at 3 cm, then
   the camera bits of ``ics_lab.sensing.soccer_vision``: ball, own goal, opponents' goal,
@@ -107,7 +107,7 @@ class Soccer(Task):
     summary_metrics = ("goal_difference", "goals_for", "goals_against", "touches", "possession", "ball_distance",
                        "system_error")
     lower_is_better = frozenset({"goals_against", "ball_distance", "steps", "system_error"})
-    group_by = "role"
+    group_by = ("team", "role")  # by role when one side learns; "blue striker", "yellow striker" when both do
     conformance_options = ({"episode_steps": 30},
                            {"episode_steps": 20, "team_size": 2, "opponents": "learners", "reward": "competitive"},
                            {"episode_steps": 20, "team_size": 2, "opponents": "none", "encoder": "camera",

@@ -126,6 +126,11 @@ class WallFollow(Task):
         if not isinstance(robots, int) or robots < 1:
             raise ConfigError(f"robots={robots!r} is invalid: use an integer >= 1")
         self.sim = World(arena, n_robots=robots, camera=size)
+        if self.sim.has_ball:  # a loose ball and goal openings: not a room to follow walls in
+            self.sim.close()
+            raise ConfigError(f"arena={arena!r} is a soccer pitch (it has a ball and goals): wall_follow runs in "
+                              "arenas of walls only (square, lshape, pillars, or such an .xml); the soccer task "
+                              "plays on the pitch")
         if robots > len(self.sim.starts):
             raise ConfigError(f"robots={robots}: arena {self.sim.arena_name!r} has {len(self.sim.starts)} start "
                               f"poses, one per robot; use at most {len(self.sim.starts)} robots or another arena")

@@ -129,6 +129,13 @@ def test_bad_arena_file(capsys, tmp_path, previous, content, fix):
     untouched(previous)
 
 
+
+def test_the_soccer_pitch_is_not_a_wall_following_arena(capsys, previous):
+    fails(capsys, ["run", "wall_follow", "--problems", "1", "--quiet", "--force", "--out", str(previous),
+                   "--option", "arena=pitch", "--option", "episode_steps=5"], "arena='pitch'",
+          "is a soccer pitch (it has a ball and goals)")
+    untouched(previous)
+
 # -- population files (ics-lab population FILE) ----------------------------------------------
 
 def _rewrite(good: Path, path: Path, **header) -> Path:

@@ -360,3 +360,24 @@ def test_robots_of_one_role_are_pooled_per_run():
     assert by_role["t keeper"].tolist() == [[7.0, 7.0], [17.0, 17.0]]
     by_robot = curves(table, "steps", window=1)
     assert sorted(by_robot) == ["t robot0", "t robot1", "t robot2"] and by_robot["t robot1"].shape == (2, 2)
+
+
+def test_grouping_by_several_columns_keeps_the_columns_that_vary():
+    """Soccer groups by (team, role): by role alone while one side learns, by side and role
+    when both do, so that the two sides' strikers are never pooled into one line."""
+    import pyarrow as pa
+
+    from ics_lab.experiments.summary import groups
+
+    one_side = pa.table({"robot": ["blue_striker", "blue_goalkeeper"], "team": ["blue", "blue"],
+                         "role": ["striker", "goalkeeper"]})
+    assert groups(one_side, ("team", "role")) == ["striker", "goalkeeper"]
+    both = pa.table({"robot": ["blue_striker", "yellow_striker"], "team": ["blue", "yellow"],
+                     "role": ["striker", "striker"]})
+    assert groups(both, ("team", "role")) == ["blue", "yellow"]  # the roles do not vary
+    four = pa.table({"robot": ["b_s", "b_g", "y_s", "y_g"], "team": ["blue", "blue", "yellow", "yellow"],
+                     "role": ["striker", "goalkeeper", "striker", "goalkeeper"]})
+    assert groups(four, ("team", "role")) == ["blue striker", "blue goalkeeper", "yellow striker", "yellow goalkeeper"]
+    alone = pa.table({"robot": ["blue_player"], "team": ["blue"], "role": ["player"]})
+    assert groups(alone, ("team", "role")) == [""]
+    assert groups(pa.table({"robot": ["r0", "r1"]}), ("team", "role")) == ["r0", "r1"]  # no such columns: by robot

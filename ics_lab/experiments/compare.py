@@ -26,7 +26,7 @@ from ics_lab.experiments.grid import option_values
 from ics_lab.experiments.plots import plot_curves, plot_effort
 from ics_lab.experiments.results import read_table, to_arrow, write_table
 from ics_lab.experiments.stats import holm, mann_whitney
-from ics_lab.experiments.summary import format_summary, milestones_for, run_curves, summarize
+from ics_lab.experiments.summary import GroupBy, format_summary, milestones_for, run_curves, summarize
 from ics_lab.experiments.sweep import Sweep, SweepResult, execute_sweep
 from ics_lab.plugins import load_task
 
@@ -49,7 +49,7 @@ def collect(out: Path, sweep: Sweep) -> pa.Table:
 
 
 def pairwise_tests(table: pa.Table, metric: str, milestones: list[int] | tuple[int, ...], lower_is_better: bool,
-                   group_by: str = "robot") -> list[dict]:
+                   group_by: GroupBy = "robot") -> list[dict]:
     """Every pair of teachers, per setting and group (robot or role) and milestone: a family of
     tests, Holm-adjusted; robots are never tested against each other."""
     found = run_curves(table, metric, group_by=group_by)

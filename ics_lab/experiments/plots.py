@@ -10,12 +10,12 @@ import numpy as np
 import pyarrow as pa
 
 from ics_lab.experiments.stats import bootstrap_interval
-from ics_lab.experiments.summary import WINDOW, label, mean_interval, run_curves
+from ics_lab.experiments.summary import WINDOW, GroupBy, label, mean_interval, run_curves
 from ics_lab.files import atomic_path
 
 
 def plot_curves(table: pa.Table, metric: str, path: Path, title: str, *, ylabel: str | None = None,
-                group_by: str = "robot", optimum: float | None = None, early: int | None = None) -> None:
+                group_by: GroupBy = "robot", optimum: float | None = None, early: int | None = None) -> None:
     """The metric's learning curves, a panel per setting (and, with ``early``, a panel of the
     first ``early`` problems beside each): mean over runs with a 95% Student-t band, and the
     ``optimum`` as a dashed line."""
@@ -49,7 +49,7 @@ def plot_curves(table: pa.Table, metric: str, path: Path, title: str, *, ylabel:
 
 
 def plot_effort(table: pa.Table, metric: str, milestones: list[int], path: Path, title: str,
-                group_by: str = "robot") -> None:
+                group_by: GroupBy = "robot") -> None:
     """Per setting, a panel at the first and at the last milestone: the metric against taught steps."""
     plt = _pyplot()
     found = run_curves(table, metric, group_by=group_by)

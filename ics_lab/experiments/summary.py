@@ -17,6 +17,8 @@ from ics_lab.errors import ConfigError, FileFormatError
 WINDOW = 50
 MILESTONES = (50, 100, 200, 500, 1000, 5000)
 
+GroupBy = str | tuple[str, ...]  # a results column, or several (see groups)
+
 
 def milestones_for(problems: int) -> list[int]:
     """The standard milestones a run of ``problems`` reaches, or its last problem if none."""
@@ -49,14 +51,18 @@ def mean_interval(samples: np.ndarray, level: float = 0.95) -> tuple[float, floa
     return mean, mean - half, mean + half
 
 
-def groups(table: pa.Table, group_by: str = "robot") -> list[str]:
+def groups(table: pa.Table, group_by: GroupBy = "robot") -> list[str]:
     """Per row, the group it is summarised in: "" in a table of one robot; else its robot,
-    or its role or team where the task summarises by those (``Task.group_by``)."""
-    column = group_by if group_by in table.column_names else "robot"
-    if column not in table.column_names:
+    or its role or team where the task summarises by those (``Task.group_by``). A tuple of
+    columns groups by those that vary in the table, joined: soccer's ("team", "role") gives
+    "striker" when one side learns and "blue striker", "yellow striker" when both do."""
+    columns = [c for c in ((group_by,) if isinstance(group_by, str) else group_by) if c in table.column_names]
+    if not columns:
+        columns = ["robot"] if "robot" in table.column_names else []
+    varying = [values for values in (table[c].to_pylist() for c in columns) if len(set(values)) > 1]
+    if not varying:
         return [""] * table.num_rows
-    values = table[column].to_pylist()
-    return [""] * len(values) if len(set(values)) < 2 else values
+    return [" ".join(str(v) for v in row) for row in zip(*varying)]
 
 
 def label(teacher: str, group: str) -> str:
@@ -64,7 +70,7 @@ def label(teacher: str, group: str) -> str:
     return f"{teacher} {group}" if group else teacher
 
 
-def series(table: pa.Table, group_by: str = "robot") -> dict[tuple, dict[tuple, tuple]]:
+def series(table: pa.Table, group_by: GroupBy = "robot") -> dict[tuple, dict[tuple, tuple]]:
     """The exploit rows as learning series: {(setting, group, teacher): {(run_id, group):
     (problems, rows)}}, each series in problem order. The robots of one group in one run
     make one series (``rows`` then holds several rows per problem, pooled by ``pooled``)."""
@@ -93,7 +99,7 @@ def pooled(values: np.ndarray, problems: np.ndarray, rows: np.ndarray) -> np.nda
     return np.bincount(inverse, weights=values[rows]) / np.bincount(inverse)
 
 
-def run_curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: str = "robot"
+def run_curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: GroupBy = "robot"
                ) -> dict[tuple[str, str, str], dict[str, np.ndarray]]:
     """Per (setting, group, teacher), runs x exploit problems arrays: ``curves`` (the
     metric's moving average over ``window``), ``teachings`` and ``taught_steps`` (used so
@@ -127,7 +133,7 @@ def run_curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: str
     return out
 
 
-def curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: str = "robot") -> dict[str, np.ndarray]:
+def curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: GroupBy = "robot") -> dict[str, np.ndarray]:
     """``run_curves``' curves by their summary line's name (the teacher, and the group
     beside it in a table of several robots), for a table of one setting."""
     return {label(teacher, group): found["curves"]
@@ -135,7 +141,7 @@ def curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: str = "
 
 
 def summarize(table: pa.Table, metrics: tuple[str, ...] | list[str] = ("steps", "system_error"),
-              milestones: tuple[int, ...] | list[int] = MILESTONES, window: int = WINDOW, group_by: str = "robot",
+              milestones: tuple[int, ...] | list[int] = MILESTONES, window: int = WINDOW, group_by: GroupBy = "robot",
               interval: str = "t") -> list[dict]:
     """One row per (setting, group, teacher, metric, milestone k): the runs, their mean of the
     curve at k with a 95% interval over runs (``interval``: "t", Student-t; or "bootstrap",
