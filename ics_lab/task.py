@@ -154,8 +154,9 @@ class Task(dm_env.Environment):
         return None
 
     def states(self, robot: int = 0) -> list[np.ndarray] | None:
-        """Every input state the robot can meet, where the task can list them (a grid world's
-        cells), each once; None where it cannot (a robot's sensors: sample them instead)."""
+        """Every input state the robot can meet, where the task can list them (a grid world: the
+        bits sensed on each of its cells, so a state sensed on two cells is listed twice); None
+        where it cannot (a robot's sensors: sample them instead)."""
         return None
 
     def problem_metrics(self, robot: int = 0) -> dict[str, float]:

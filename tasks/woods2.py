@@ -192,6 +192,10 @@ class Woods2(Task):
     def world(self, robot: int = 0) -> Woods2:
         return self
 
+    def states(self, robot: int = 0) -> list[np.ndarray]:
+        """The bits sensed on every blank cell (where a problem may start or pass), row by row."""
+        return [self._observations[cell][0]["bits"] for cell in self.blanks]
+
     def problem_metrics(self, robot: int = 0) -> dict[str, float]:
         return {"optimal_steps": float(self.start_distance)}
 

@@ -29,6 +29,9 @@ from ics_lab.xcs.rules import MatchSetView
 from ics_lab.xcs.population import ACTION_SET_SIZE, ERROR, FITNESS, PREDICTION, Population, bits_to_int, int_to_words
 
 if TYPE_CHECKING:
+    from collections.abc import Iterable
+
+    from ics_lab.xcs.records import ClassifierRecord
     from ics_lab.xcs.table import PopulationTable
 
 _ENCODE_CACHE_LIMIT = 1 << 16
@@ -678,6 +681,13 @@ class XCS:
         from ics_lab.xcs.table import PopulationTable
 
         return PopulationTable(self)
+
+    def insert_records(self, records: Iterable[ClassifierRecord], keep_time_stamps: bool = False) -> list[int]:
+        """Insert classifier records (named, validated rules: ``ics_lab.xcs.records``) as new
+        macroclassifiers; returns their slots. A bad record changes nothing."""
+        from ics_lab.xcs.records import insert_records
+
+        return insert_records(self, records, keep_time_stamps)
 
     def save(self, path: str | os.PathLike) -> None:
         from ics_lab.xcs.storage import save
