@@ -141,6 +141,67 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_teach(args: argparse.Namespace) -> int:
+    from ics_lab.experiments.teach import TeachSettings, teach
+
+    realtime = _realtime(args.realtime)
+    live = None if args.live == "off" else _live(args.live)
+    spec = _spec(args, args.task, "none", args.seed, 1)
+    for option, value in (("trigger", "any"), ("teachings", None), ("steps_per_teaching", 1)):
+        if getattr(args, option) is None:  # a person may step in at any step, without a limit
+            setattr(spec, option, value)
+    settings = TeachSettings(teacher=args.teacher, robot=args.robot, others=args.others, realtime=realtime,
+                             view=args.view, live=live, viewer=args.viewer, record=args.record,
+                             episodes=args.episodes, alarm_distance=args.alarm_distance,
+                             greedy=args.autonomous == "greedy", force=args.force)
+    result = teach(spec, args.out, settings)
+    print(f"{result.reason}: {result.episodes} episodes, {result.steps} steps, {result.taught} taught; wrote "
+          f"{result.session_file}, {', '.join(str(Path(args.out) / f) for f in result.populations)}"
+          f"{', results, run.json' if result.episodes else ''}; replay it with --teacher replay:{result.session_file}")
+    return 0
+
+
+def _teach_parser(sub: argparse._SubParsersAction) -> None:
+    t = sub.add_parser("teach", help="a person teaches a robot in real time, at the keyboard or with a gamepad",
+                       description="Drive the robot with the keys (arrows or WASD) or a gamepad while the simulation "
+                       "runs in real time and streams what the robot senses to the rerun viewer: every step you "
+                       "drive is taught (a rule made and executed), and when you let go the robot acts from its "
+                       "rules. The terminal shows a status line; a proximity alarm rings the bell (or rumbles the "
+                       "pad). Keys: p pause, l learning on/off, v save, x quit (saving), +/- speed, h help. The "
+                       "session is saved as DIR/teaching.jsonl (replay it to new learners with --teacher "
+                       "replay:DIR/teaching.jsonl), with the population, results and run.json as ics-lab run "
+                       "writes them.")
+    t.add_argument("task", metavar="TASK", help="a task name (ics-lab tasks lists them)")
+    t.add_argument("--teacher", default="keyboard", help="the person's device: keyboard (default) or gamepad, with "
+                   "its parameters (keyboard:delay=0.5, gamepad:dead_zone=0.2)")
+    t.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    t.add_argument("--robot", default=None, metavar="NAME", help="the robot you teach (default: the task's first)")
+    t.add_argument("--others", default="none", metavar="SPEC",
+                   help="the other robots' teachers: one spec for all, or one per robot joined by + (default none)")
+    t.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    t.add_argument("--episodes", type=int, default=0, help="episodes to teach (default 0: until you quit)")
+    t.add_argument("--realtime", default="1", metavar="FACTOR",
+                   help="speed: simulated seconds per second (default 1; 0.5 slower for careful teaching, 4 faster "
+                   "to watch the robot alone; + and - change it while you teach)")
+    t.add_argument("--view", default="sensors", choices=("sensors", "world"),
+                   help="what the live view shows: what the robot senses (its IR rays and camera, the default: "
+                   "teaching from sensor information) or the arena from above (teaching from observation)")
+    t.add_argument("--live", default="serve", metavar="WHERE",
+                   help="where to stream: serve (default), serve:PORT, a viewer's rerun+http://127.0.0.1:PORT/proxy, "
+                   "or off")
+    t.add_argument("--viewer", default="auto", choices=("auto", "open", "none"),
+                   help="open the rerun viewer on the stream: auto (where there is a display; default), open, none")
+    t.add_argument("--record", action="store_true", help="also write run.rrd (ics-lab view DIR)")
+    t.add_argument("--alarm-distance", type=float, default=0.02, metavar="METRES",
+                   help="an IR range below this rings the alarm (default 0.02; 0: the task's own alarm only)")
+    t.add_argument("--autonomous", default="greedy", choices=("greedy", "explore"),
+                   help="when you let go, the robot takes its rules' best action (greedy, default) or explores as "
+                   "in ics-lab run's explore problems")
+    t.add_argument("--force", action="store_true", help="replace results already in --out")
+    _add_learning_options(t)
+    t.set_defaults(func=cmd_teach)
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from ics_lab.experiments.paper import reproduce
 
@@ -327,6 +388,7 @@ def parser() -> argparse.ArgumentParser:
                    "--realtime=FACTOR)")
     _add_learning_options(r)
     r.set_defaults(func=cmd_run)
+    _teach_parser(sub)
 
     c = sub.add_parser("compare", help="compare teachers: a parallel, resumable sweep with statistics and plots",
                        description="Runs every (teacher, grid setting, seed) combination as an independent run, "

@@ -10,6 +10,12 @@ A teacher teaches one robot of the task (``self.robot``, its index). It has a
 lifecycle: ``open()`` before the first problem and ``close()`` after the last (or
 ``with teacher:``), so that a teacher that reads a device (a keyboard, a gamepad)
 can take it and release it cleanly, whatever ends the run.
+
+A ``PersonTeacher`` is a person at a device (the keyboard, a gamepad): ``poll()``
+reads the device once a step (what is held, and commands such as pause or quit),
+``advise`` gives the action held, and ``alert`` tells the person of a proximity alarm
+(a terminal bell, a rumble). ``unattended`` says why a teacher cannot be run by the
+conformance checks (a person, or a file it needs); empty for teachers that can.
 """
 
 from __future__ import annotations
@@ -54,6 +60,9 @@ class Teacher(abc.ABC):
     wraps: ClassVar[bool] = False  # True for teachers that wrap another one
     params: ClassVar[dict[str, OptionSpec]] = {}
     teaches: ClassVar[bool] = True  # False for the teacher that never says anything
+    # Why tests/test_conformance.py cannot ask this teacher for advice on its own (it needs a
+    # person at a device, or a file); empty: it can, and is checked there.
+    unattended: ClassVar[str] = ""
 
     def __init__(self, task: Task, rng: np.random.Generator, robot: int = 0, **params: Any) -> None:
         self.task = task
@@ -87,3 +96,39 @@ class Teacher(abc.ABC):
     @abc.abstractmethod
     def advise(self, view: View) -> int | None:
         """The action the teacher would take now, or None for no advice."""
+
+
+# The commands a person gives through a device, besides driving (PersonTeacher.poll).
+COMMANDS = ("pause", "learning", "save", "quit", "faster", "slower", "help")
+
+
+class PersonTeacher(Teacher):
+    """A person teaching through a device, in real time (``ics-lab teach``).
+
+    ``poll()`` is called once a step, before the step's advice: it reads the device and
+    returns the commands given since the last poll (names from ``COMMANDS``); ``advise``
+    gives the action the person holds now (None: the person lets go, and the robot acts
+    from its rules). ``device`` is what is read: None until ``open()`` takes the real one,
+    or a stand-in set before ``open()`` (tests). ``alert(text)`` tells the person of a
+    proximity alarm at once (a bell, a rumble); ``keys`` lists the controls, for help.
+    """
+
+    unattended = "a person at a device teaches it; tests/test_teach.py drives it with stand-in devices"
+    device: Any = None
+
+    def poll(self) -> list[str]:
+        return []
+
+    def held(self) -> int | None:
+        """The action the person holds now (as of the last poll), or None."""
+        return None
+
+    def advise(self, view: View) -> int | None:
+        return self.held()
+
+    def alert(self, text: str) -> None:
+        """A proximity alarm now: tell the person (a bell, a rumble)."""
+
+    def keys(self) -> str:
+        """The controls, one line."""
+        return ""

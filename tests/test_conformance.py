@@ -335,8 +335,23 @@ def teach(teacher: str, name: str, options: dict, seed: int, scramble: int) -> l
     return advice
 
 
+def skip_unattended(teacher: str) -> None:
+    """A teacher that needs a person at a device, or a file, cannot be asked here on its own:
+    its class says why (``Teacher.unattended``), and its own tests check it."""
+    reason = TEACHERS[teacher].unattended
+    if reason:
+        pytest.skip(f"teacher {teacher!r}: {reason}")
+
+
+def test_the_teachers_a_person_or_a_file_drives_say_where_they_are_checked():
+    for name in ("keyboard", "gamepad", "replay"):
+        assert "tests/" in TEACHERS[name].unattended or "stand-in" in TEACHERS[name].unattended, name
+    assert not any(TEACHERS[name].unattended for name in ("none", "oracle", "noisy", "sparse", "wall_follower"))
+
+
 @pytest.mark.parametrize("teacher", sorted(TEACHERS))
 def test_every_teacher_applies_to_some_task(teacher):
+    skip_unattended(teacher)
     accepted = []
     for name, cls in sorted(TASKS.items()):
         with made(name, cls.conformance_options[0]) as task:
@@ -350,6 +365,7 @@ def test_every_teacher_applies_to_some_task(teacher):
 
 @pytest.mark.parametrize("teacher, name, options", TEACHER_CASES)
 def test_teacher_advice_is_valid_and_deterministic(teacher, name, options):
+    skip_unattended(teacher)
     first = teach(teacher, name, options, seed=11, scramble=1)
     if first is None:
         pytest.skip(f"teacher {teacher!r} does not apply to {name}")

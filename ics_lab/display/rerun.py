@@ -170,7 +170,8 @@ class RerunRecorder(Recorder):
     active = True
 
     def __init__(self, path: str | Path | None, image_interval: int = DEFAULT_IMAGE_INTERVAL,
-                 application: str = "ics-lab", live: str | None = None) -> None:
+                 application: str = "ics-lab", live: str | None = None, view: str | None = None,
+                 focus: str | None = None) -> None:
         if image_interval < 0:
             raise IcsLabError(f"image interval {image_interval} is invalid: use 0 (no images) or more steps")
         if path is None and live is None:
@@ -178,6 +179,9 @@ class RerunRecorder(Recorder):
         self.rr = import_rerun()
         self.path = None if path is None else Path(path)
         self.image_interval = image_interval
+        # The layout: None, every view; "sensors", what robot ``focus`` senses (its IR rays and
+        # hits in place of the arena, its camera); "world", the arena from above (ics-lab teach --view).
+        self.view, self.focus = view, focus
         self.live_url: str | None = None
         self.live = live is not None
         self.rec = self.rr.RecordingStream(application)
@@ -274,6 +278,12 @@ class RerunRecorder(Recorder):
                                             *[f"$origin/{name}/**" for name in names]],
                                   time_ranges=rrb.VisibleTimeRange("step", start=steps_back,
                                                                    end=rrb.TimeRangeBoundary.cursor_relative()))]
+        if self.view == "sensors":
+            me = self.focus or names[0]
+            left = [rrb.Spatial3DView(origin="world", name=f"what {me} senses (IR rays and hits)",
+                                      contents=[f"$origin/ir/{me}", f"$origin/ir_hits/{me}", f"$origin/{me}/**"])]
+        elif self.view == "world":
+            left = left[:1]
         if getattr(task, "has_camera", False):
             cameras = [rrb.Spatial2DView(origin=f"{name}/camera", name=f"{name} view") for name in names]
             left.append(cameras[0] if len(cameras) == 1 else rrb.Tabs(*cameras, name="robot views"))

@@ -14,7 +14,10 @@ actions). One step:
    and the recorder the rewards; at the last step, ``terminal`` (the goal: discount 0)
    or not (cut at the step limit: discount 1, and the state reached is handed to
    ``end_problem`` for the learner to bootstrap from, see ``XCSConfig.truncation``);
-4. with a ``Pacer``, the loop waits for the wall clock (``--realtime``).
+4. with a ``Pacer``, the loop waits for the wall clock (``--realtime``);
+5. ``on_step``, if given, is called with the step's views, actions and the TimeStep the
+   task returned (``ics-lab teach`` logs the step, reads the person's device and draws
+   its status line there, just before the next step; it may raise to stop the loop).
 """
 
 from __future__ import annotations
@@ -163,7 +166,8 @@ class Driver:
     """Runs problems of ``task`` with one controller per robot; see the module docstring."""
 
     def __init__(self, task: Task, controllers: Sequence[Controller], recorder: Recorder | None = None,
-                 pacer: Pacer | None = None) -> None:
+                 pacer: Pacer | None = None,
+                 on_step: Callable[[list[View], list[int], dm_env.TimeStep], None] | None = None) -> None:
         if len(controllers) != task.n_robots:
             raise ConfigError(f"task {task.name!r} has {task.n_robots} robots but {len(controllers)} controllers "
                               "were given: one per robot")
@@ -174,6 +178,7 @@ class Driver:
             raise ConfigError("a recording shows each robot's rules: record runs whose robots are learners "
                               "(sessions), not policies without rules")
         self.pacer = pacer
+        self.on_step = on_step
         self.clock = Clock()
         self._teachers = contextlib.ExitStack()
 
@@ -230,6 +235,8 @@ class Driver:
                 c.reward(r, terminal)
             if pacer is not None:
                 pacer.wait(dt)
+            if self.on_step is not None:  # after the wait: the person's device is read just before the next step
+                self.on_step(views, actions, ts)
             if last:
                 # At a goal (discount 0) each controller was paid r as terminal: the learner's last
                 # action set is updated toward r alone. Cut at the step limit (discount 1), the state

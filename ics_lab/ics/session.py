@@ -122,28 +122,36 @@ class Session:
             if action is None and self._new_teaching:
                 self._teaching_left = 0  # a teaching starts only with advice
         if action is not None:
-            if self._new_teaching:
-                self.teachings += 1
-                self._stats.teachings += 1
-                left = self.budget_left
-                self.events.append(f"teaching started ({'no limit' if left is None else f'{left} left'})")
-            _, inserted = self.rules.teach(xcs, bits, action)
-            if inserted:
-                self._stats.rules_inserted += 1
-                self.events.append("taught rule inserted")
-            else:
-                self._stats.rules_incremented += 1
-                self.events.append("taught rule: numerosity +1")
-            self.taught_steps += 1
-            self._stats.taught_steps += 1
+            self._teach(bits, action)
         else:
-            action = xcs.act(bits, explore=self._explore)
+            action = self._autonomous(bits)
         if (teaching_before or self._new_teaching) and self._teaching_left <= 0:
             self.events.append("teaching ended")
         step = xcs.last
         self.chosen_by = step.chosen_by
         self._track_error(step.prediction_array, action)
         return action
+
+    def _teach(self, bits: np.ndarray, action: int) -> None:
+        """The teacher's action for ``bits`` becomes a rule (RGC), executed and credited."""
+        if self._new_teaching:
+            self.teachings += 1
+            self._stats.teachings += 1
+            left = self.budget_left
+            self.events.append(f"teaching started ({'no limit' if left is None else f'{left} left'})")
+        _, inserted = self.rules.teach(self.xcs, bits, action)
+        if inserted:
+            self._stats.rules_inserted += 1
+            self.events.append("taught rule inserted")
+        else:
+            self._stats.rules_incremented += 1
+            self.events.append("taught rule: numerosity +1")
+        self.taught_steps += 1
+        self._stats.taught_steps += 1
+
+    def _autonomous(self, bits: np.ndarray) -> int:
+        """Autonomous mode: the learner chooses (explore problems: epsilon-greedy, learning)."""
+        return self.xcs.act(bits, explore=self._explore)
 
     def _track_error(self, pa: np.ndarray, action: int | None) -> None:
         """Count the pending step's error against r + gamma * max ``pa``; then ``action``'s
