@@ -15,11 +15,13 @@ Control runs at 10 Hz.
 - Robots: ``Robot(f"{side}_{role}", ...)``, blue first; roles ``player`` (team_size 1) or
   ``striker`` and ``goalkeeper`` (team_size 2). Summaries pool robots by role (and side, when both sides learn).
 - Actions: forward, veer left, veer right, spin left, spin right (as wall_follow) and back.
-- Observation per robot: ``bits`` (IR levels of the six front and side sensors at 3 cm, then
-  the camera bits of ``ics_lab.sensing.soccer_vision``: ball, own goal, opponents' goal,
-  team-mate (team_size 2), opponent (with opponents), each seen / left / centre / right /
-  near), ``ir`` (8 ranges in metres) and ``camera`` (its 64x48 image). Only the task robots'
-  cameras are rendered, once per step.
+- Observation per robot: ``bits`` (IR levels of the six front and side sensors at 3 cm,
+  ``ball.held`` from the mouth sensor, then the camera bits of
+  ``ics_lab.sensing.soccer_vision``: ball, own goal, opponents' goal, team-mate (team_size
+  2), opponent (with opponents), each seen / left / centre / right / near), ``ir`` (8
+  ranges in metres), ``mouth`` (the low front range, m: a ball touching the front is seen
+  by no other sensor) and ``camera`` (its 64x48 image). Only the task robots' cameras are
+  rendered, once per step.
 - Reward per robot and step (``reward=``):
   - a goal is worth ``GOAL_REWARD`` = 1000 (Woods2's food): ``cooperative``: +1000 to every
     robot of the scoring side, -1000 to every robot of the side that conceded;
@@ -144,7 +146,7 @@ class Soccer(Task):
             self.players += [("yellow", role) for role in roles]
         n_learners = len(self.players) if opponents == "learners" else team_size
         self.sim = World("pitch", len(self.players), camera=CAMERA,
-                         robot_rgba=[TEAM_RGBA[side] for side, _ in self.players])
+                         robot_rgba=[TEAM_RGBA[side] for side, _ in self.players], mouth=True)
         self.control_dt = self.sim.control_dt
         self.goal_lines = {}
         for goal in self.sim.goals:  # the middle of each goal line
@@ -153,7 +155,8 @@ class Soccer(Task):
         objects = ["ball", "own_goal", "opp_goal"] + (["mate"] if team_size > 1 else []) + \
                   (["opp"] if opponents != "none" else [])
         ir = IrLevels(IR_NAMES, (IR_THRESHOLD,), IR_RANGE, IR_USED) if encoder == "camera+ir" else None
-        self.encoders = [SoccerEncoder(ir, SoccerVision(side, objects)) for side, _ in self.players[:n_learners]]
+        front = [IR_NAMES.index("ir_front_left"), IR_NAMES.index("ir_front_right")]
+        self.encoders = [SoccerEncoder(ir, SoccerVision(side, objects), front) for side, _ in self.players[:n_learners]]
         self.robots = tuple(Robot(f"{side}_{role}", enc.names, tuple(ACTIONS), team=side, role=role)
                             for (side, role), enc in zip(self.players, self.encoders))
         self._wheels = tuple(ACTIONS.values())
@@ -226,6 +229,7 @@ class Soccer(Task):
         width, height = CAMERA
         return tuple({"bits": self.bits_spec(i),
                       "ir": specs.BoundedArray((len(IR_NAMES),), np.float64, 0.0, IR_RANGE, name=f"{robot.name}/ir"),
+                      "mouth": specs.BoundedArray((), np.float64, 0.0, IR_RANGE, name=f"{robot.name}/mouth"),
                       "camera": specs.Array((height, width, 3), np.uint8, name=f"{robot.name}/camera")}
                      for i, robot in enumerate(self.robots))
 
@@ -233,8 +237,9 @@ class Soccer(Task):
         sim = self.sim
         self._ir = irs = [sim.ir(i) for i in range(self.n_robots)]
         self._image = images = [sim.render(i) for i in range(self.n_robots)]
-        return tuple({"bits": enc.encode(ir, image), "ir": ir, "camera": image}
-                     for enc, ir, image in zip(self.encoders, irs, images))
+        mouths = [sim.mouth(i) for i in range(self.n_robots)]
+        return tuple({"bits": enc.encode(ir, image, mouth), "ir": ir, "mouth": np.float64(mouth), "camera": image}
+                     for enc, ir, image, mouth in zip(self.encoders, irs, images, mouths))
 
     def _reset(self):
         self._reset_metrics()

@@ -33,7 +33,7 @@ def seen_by(task: Soccer, robot: int, poses: list, ball: tuple[float, float]) ->
     task.reset()
     task.sim.reset(poses)
     task.sim.place_ball(*ball)
-    bits = task.encoders[robot].encode(task.sim.ir(robot), task.sim.render(robot))
+    bits = task.encoders[robot].encode(task.sim.ir(robot), task.sim.render(robot), task.sim.mouth(robot))
     return dict(zip(task.robots[robot].bit_names, bits.tolist()))
 
 
@@ -42,11 +42,12 @@ def test_bits_are_named_per_object_and_the_teams_wear_colours_apart_from_the_bal
     names = task.robots[0].bit_names
     assert names[:6] == ("ir_left<0.03", "ir_left45<0.03", "ir_front_left<0.03", "ir_front_right<0.03",
                          "ir_right45<0.03", "ir_right<0.03")
-    assert names[6:] == tuple(f"{o}.{b}" for o in ("ball", "own_goal", "opp_goal", "mate", "opp")
+    assert names[6] == "ball.held"
+    assert names[7:] == tuple(f"{o}.{b}" for o in ("ball", "own_goal", "opp_goal", "mate", "opp")
                               for b in ("seen", "left", "centre", "right", "near"))
     one = Soccer(np.random.default_rng(0), opponents="none", encoder="camera")
-    assert one.robots[0].bit_names == tuple(f"{o}.{b}" for o in ("ball", "own_goal", "opp_goal")
-                                            for b in ("seen", "left", "centre", "right", "near"))
+    assert one.robots[0].bit_names == ("ball.held",) + tuple(f"{o}.{b}" for o in ("ball", "own_goal", "opp_goal")
+                                                             for b in ("seen", "left", "centre", "right", "near"))
     for i, (side, _) in enumerate(task.players):
         assert task.sim.model.geom(f"robot{i}/shell").rgba == pytest.approx(TEAM_RGBA[side])
     assert [(r.name, r.team, r.role) for r in task.robots] == [
@@ -82,6 +83,25 @@ def test_a_far_ball_to_the_left_and_a_goal_near():
     bits = seen_by(task, 0, [(0.45, 0.0, 0.0)] + AWAY, (-0.4, 0.0))  # 0.3 m before the yellow goal, facing it
     assert bits["opp_goal.seen"] == 1 and bits["opp_goal.near"] == 1 and bits["opp_goal.centre"] == 1
     assert bits["ball.seen"] == 0
+    task.close()
+
+
+def test_a_ball_at_the_front_is_held_which_no_camera_or_ir_bit_sees():
+    """The body hides a touching ball from the camera and the IR ring looks over it: only the
+    mouth sensor tells; a robot or a wall ahead trips the upper front sensors too, and is not
+    a ball."""
+    task = four()
+    reach = 0.035 + task.sim.ball_radius
+    for gap, held in ((0.002, 1), (0.008, 1), (0.02, 0), (0.1, 0)):
+        bits = seen_by(task, 0, [(0.0, 0.0, 0.0)] + AWAY, (reach + gap, 0.0))
+        assert bits["ball.held"] == held, gap
+        if gap < 0.01:
+            assert bits["ball.seen"] == 0  # in the body's shadow
+            assert not any(bits[n] for n in task.robots[0].bit_names[:6])
+    bits = seen_by(task, 0, [(0.0, 0.0, 0.0), AWAY[0], (0.075, 0.0, math.pi), AWAY[1]], (0.3, 0.6))  # a robot
+    assert bits["ball.held"] == 0 and bits["ir_front_left<0.03"] == 1
+    bits = seen_by(task, 0, [(0.0, 0.6, math.pi / 2)] + AWAY, (0.3, 0.0))  # the side wall 1 cm ahead
+    assert bits["ball.held"] == 0 and task.sim.mouth(0) < 0.02
     task.close()
 
 
@@ -226,13 +246,20 @@ def _same(a, b) -> bool:
     return a == b
 
 
+def _same_column(a, b) -> bool:
+    """Equal columns, NaN equal to NaN (a robot's system error is NaN in a problem where no
+    error was measured)."""
+    a, b = np.asarray(a), np.asarray(b)
+    return np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+
+
 def test_a_seed_fixes_the_episode_and_the_run_table(tmp_path):
     options = {"team_size": 2, "opponents": "scripted", "episode_steps": 40}
     assert _same(_episode(3, options), _episode(3, options))
     assert not _same(_episode(3, options), _episode(4, options))
     spec = RunSpec("soccer", "striker+goalkeeper", seed=1, problems=1, task_options=options, teachings=5)
     a, b = run(spec, tmp_path / "a").columns, run(spec, tmp_path / "b").columns
-    assert a.keys() == b.keys() and all(np.array_equal(np.asarray(a[k]), np.asarray(b[k])) for k in a)
+    assert a.keys() == b.keys() and all(_same_column(a[k], b[k]) for k in a)
     c = run(RunSpec("soccer", "striker+goalkeeper", seed=2, problems=1, task_options=options, teachings=5),
             tmp_path / "c").columns
     assert any(not np.array_equal(np.asarray(a[k]), np.asarray(c[k])) for k in a if k not in ("seed", "run_id"))

@@ -18,7 +18,8 @@ floor). For every object the encoder gives five bits, named ``<object>.<bit>``:
 The objects are named from the robot's side: ``ball``, ``own_goal``, ``opp_goal``,
 ``mate`` (a team-mate: the own team's colour) and ``opp`` (an opponent). Which colour is
 which depends on the robot's side ("blue" defends the blue goal and wears magenta).
-``SoccerEncoder`` adds the IR levels of the wall_follow encoder (walls and robots close).
+``SoccerEncoder`` adds the IR levels of the wall_follow encoder (walls and robots close)
+and ``ball.held`` from the mouth sensor (a ball touching the robot's front).
 """
 
 from __future__ import annotations
@@ -97,14 +98,26 @@ class SoccerVision(Encoder):
 
 
 class SoccerEncoder(Encoder):
-    """The IR levels (``IrLevels``) followed by the soccer vision bits."""
+    """The IR levels (``IrLevels``, or none), then ``ball.held``, then the soccer vision bits.
+
+    ``ball.held``: the ball is in the robot's mouth, touching its front, which neither the
+    camera (the body hides it) nor the IR ring (it looks over a golf ball) can see. It reads
+    the mouth sensor (``World(mouth=True)``, low at the front): nearer than ``HELD``, while
+    the front IR sensors (``front``: their indices in the IR readings) see nothing within
+    ``HELD_CLEAR``, for a wall or a robot there trips them too."""
 
     needs_camera = True
+    HELD = 0.01  # m from the rim to the ball
+    HELD_CLEAR = 0.03  # m: nothing this near the upper front sensors
 
-    def __init__(self, ir: IrLevels | None, vision: SoccerVision) -> None:
+    def __init__(self, ir: IrLevels | None, vision: SoccerVision, front: Sequence[int]) -> None:
         self.ir, self.vision = ir, vision
-        self.names = (ir.names if ir is not None else ()) + vision.names
+        self._front = np.asarray(front, dtype=int)
+        self.names = (ir.names if ir is not None else ()) + ("ball.held",) + vision.names
 
-    def encode(self, ir: np.ndarray, image: np.ndarray | None = None) -> np.ndarray:
+    def encode(self, ir: np.ndarray, image: np.ndarray | None = None, mouth: float | None = None) -> np.ndarray:
+        if mouth is None:
+            raise ConfigError("the soccer encoder needs the mouth sensor's range: make the world with mouth=True")
+        held = np.array([mouth < self.HELD and bool((ir[self._front] >= self.HELD_CLEAR).all())], dtype=np.uint8)
         seen = self.vision.encode(None, image)
-        return seen if self.ir is None else np.concatenate([self.ir.encode(ir), seen])
+        return np.concatenate([held, seen] if self.ir is None else [self.ir.encode(ir), held, seen])

@@ -9,6 +9,9 @@ hidden), and raises SimulationError on any MuJoCo warning or NaN.
 An arena may hold a ball (a body named ``ball`` with a free joint, as in pitch.xml)
 and goals (box sites named ``goal_<side>``); the world then reads and places the
 ball and says which goal it is in. Arenas without them are simulated as before.
+``mouth=True`` gives every robot one more rangefinder, low at its front (``MOUTH_*``):
+the IR ring sits above a golf ball and the camera cannot see one that touches the
+body, so a robot that pushes the ball knows it only from this sensor (``World.mouth``).
 """
 
 from __future__ import annotations
@@ -43,6 +46,9 @@ IR_SITE_INSET = 0.006
 WHEEL_RADIUS = 0.0205
 AXLE = 0.053  # m between the wheels' contact lines
 BODY_RADIUS = 0.035
+# The mouth sensor (World(mouth=True)): a rangefinder straight ahead at the height of a golf
+# ball's centre, set in like the IR sites and with their range and cutoff.
+MOUTH_POS = (BODY_RADIUS + 0.001 - IR_SITE_INSET, 0.0, 0.021)
 
 
 @dataclass(frozen=True)
@@ -159,7 +165,8 @@ class World:
 
     def __init__(self, arena: str = "square", n_robots: int = 1, *, control_hz: float = 10.0,
                  robot_model: str | Path | None = None, camera: tuple[int, int] | None = None,
-                 robot_rgba: list[tuple[float, float, float, float] | None] | None = None) -> None:
+                 robot_rgba: list[tuple[float, float, float, float] | None] | None = None,
+                 mouth: bool = False) -> None:
         path = arena_path(arena)
         self.arena_name = Path(path).stem
         self.mjcf = _load(path, "arena")
@@ -188,6 +195,8 @@ class World:
                     raise FileFormatError(f"{robot_file}: robot colours need the robot's visible body geom named shell, "
                                           "like models/diffdrive/diffdrive.xml")
                 shell.rgba = robot_rgba[i]
+            if mouth:
+                self._add_mouth(robot, robot_file)
             frame = self.mjcf.worldbody.attach(robot)
             frame.add("freejoint")  # named "robot<i>/" by mjcf
             self.robots.append(robot)
@@ -219,6 +228,8 @@ class World:
                                   "the rim, like models/diffdrive/diffdrive.xml")
         self._ir_sites = [np.array([m.sensor_objid[j] for j in ids]) for ids in sensor_ids]
         self._ir_sites = [slice(int(s[0]), int(s[-1]) + 1) if (np.diff(s) == 1).all() else s for s in self._ir_sites]
+        self._mouth = [int(m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"robot{i}/mouth")])
+                       for i in range(n_robots)] if mouth else None
         self.has_ball = ball is not None
         if self.has_ball:
             joint = self.physics.bind(ball.freejoint).element_id
@@ -254,6 +265,23 @@ class World:
         raw = self.data.sensordata[self._ir[robot]]  # from the site; -cutoff where the ray meets nothing
         near = np.minimum(np.maximum(raw - IR_SITE_INSET, 0.0), IR_RANGE)
         return np.where((raw < 0.0) | (raw >= self._ir_cutoff), IR_RANGE, near)
+
+    def mouth(self, robot: int = 0) -> float:
+        """The mouth sensor's range in metres from the body's rim, read like ``ir`` (a world
+        made with ``mouth=True``)."""
+        if self._mouth is None:
+            raise UsageError("this world has no mouth sensors: make it with mouth=True")
+        raw = float(self.data.sensordata[self._mouth[robot]])
+        return IR_RANGE if raw < 0.0 or raw >= IR_RANGE + IR_SITE_INSET else min(max(raw - IR_SITE_INSET, 0.0), IR_RANGE)
+
+    @staticmethod
+    def _add_mouth(robot: mjcf.RootElement, robot_file: Path) -> None:
+        chassis = robot.find("body", "chassis")
+        if chassis is None:
+            raise FileFormatError(f"{robot_file}: a mouth sensor needs the robot's body named chassis, like "
+                                  "models/diffdrive/diffdrive.xml")
+        site = chassis.add("site", name="mouth", pos=MOUTH_POS, zaxis=(1, 0, 0), size=(0.002,), group=4)
+        robot.sensor.add("rangefinder", name="mouth", site=site, cutoff=IR_RANGE + IR_SITE_INSET)
 
     def ir_rays(self, robot: int = 0, ranges: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each IR ray's start point on the body's rim (IR_SITE_INSET ahead of its site) and unit
