@@ -344,6 +344,126 @@ def cmd_population(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_rules(args: argparse.Namespace) -> int:
+    """ics-lab rules show|export|compact|basic: the logic is ics_lab.experiments.rules'."""
+    from ics_lab.experiments import rules
+    from ics_lab.experiments.run import task_options
+
+    options = task_options(args.task, args.option) if args.task else None
+    if args.option and not args.task:
+        raise ConfigError("--option needs --task: task options are read for a population without run.json")
+    limit = None if getattr(args, "all", False) else getattr(args, "limit", 20)
+    if limit is not None and limit < 0:
+        raise ConfigError(f"--limit {limit}: use a number >= 0, or --all")
+    if args.rules_command == "show":
+        print(rules.show(rules.load_rules(args.source, args.robot, args.task, options), limit, args.full, args.sort))
+    elif args.rules_command == "export":
+        table = rules.load_rules(args.source, args.robot, args.task, options)
+        fmt = rules.export(table, args.out, args.format)
+        print(f"wrote {args.out} ({fmt}): {len(table)} rules ({table.micro_size} micro)")
+    elif args.rules_command == "compact":
+        methods = [m.strip() for m in args.method.split(",") if m.strip()]
+        if args.out and (len(methods) != 1 or len(args.sources) != 1):
+            raise ConfigError(f"--out {args.out}: writes one compacted set; give one SOURCE and one --method")
+        reports, what = rules.compare_compactions(args.sources, methods, args.robot, args.task, args.episodes,
+                                                  args.evaluation_episodes, args.seed, args.min_experience,
+                                                  args.max_error)
+        from ics_lab.plugins import load_task
+
+        table = reports[0].compacted.table
+        print(rules.format_compactions(reports, what, tuple(load_task(table.task).summary_metrics) +
+                                       ("optimal_steps",)))
+        if args.evaluation_episodes:
+            print(f"(greedy episodes: the mean over {args.evaluation_episodes} episodes of seed {args.seed}, the same "
+                  "starts for every set; in brackets the full population's)")
+        if len(reports) == 1:
+            print(rules.show(table, limit, sort="strength"))
+        if args.out:
+            fmt = rules.export(table, args.out)
+            print(f"wrote {args.out} ({fmt}): {len(table)} rules")
+    else:
+        found, tables = rules.find_basic(args.sources, args.robot, args.task, args.min_support, not args.every_rule,
+                                         args.min_experience, args.max_error, args.compact, args.episodes)
+        print(rules.format_basic(found, tables, limit, args.full))
+    return 0
+
+
+def _rules_parser(sub: argparse._SubParsersAction) -> None:
+    ru = sub.add_parser("rules", help="rule tables: show, export, compact, and the basic rules across runs",
+                        description="Learned rules as named data: SOURCE is a rule table (.parquet, .csv or .txt "
+                        "written by rules export), a population .npz or a run folder (names from its run.json, else "
+                        "give --task). A run starts from rules with ics-lab run ... --init-rules FILE.")
+    rs = ru.add_subparsers(dest="rules_command", metavar="show|export|compact|basic")
+    rs.required = True
+
+    def common(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--robot", default=None, metavar="NAME", help="the robot's population, in a run of several")
+        p.add_argument("--task", default=None, metavar="TASK",
+                       help="the task of a population without run.json (its bit and action names)")
+        p.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
+                       help="with --task: a task option; repeatable")
+
+    def listing(p: argparse.ArgumentParser, default: int) -> None:
+        p.add_argument("--limit", type=int, default=default, help=f"rules to show (default {default})")
+        p.add_argument("--all", action="store_true", help="show every rule")
+        p.add_argument("--full", action="store_true", help="every specified bit by name (default: short, a "
+                       "sensor's levels and a camera object's bits as one term)")
+
+    def thresholds(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--min-experience", type=int, default=None, metavar="N",
+                       help="a reliable rule's least experience (default: more than the task's theta_sub)")
+        p.add_argument("--max-error", type=float, default=None, metavar="E",
+                       help="a reliable rule's error is below this (default: the task's epsilon_0)")
+        p.add_argument("--episodes", type=int, default=4, help="episodes of sampling sensor states, for a task "
+                       "that cannot list its states (default 4)")
+
+    sh = rs.add_parser("show", help="print the rules, one a line, by name",
+                       description="Print the rules by bit and action name, strongest first.")
+    sh.add_argument("source", metavar="SOURCE")
+    listing(sh, 20)
+    sh.add_argument("--sort", default="strength", choices=("strength", "numerosity", "fitness", "prediction",
+                                                            "experience", "specificity"),
+                    help="order of the rules (default strength: numerosity x fitness)")
+    common(sh)
+    ex = rs.add_parser("export", help="write the rules as a rule table (Parquet, CSV or text)",
+                       description="Write SOURCE's rules as a rule table: Parquet, CSV or text by --out's suffix "
+                       "(.parquet, .csv, .txt or .rules) or --format. Every format reads back to the same table.")
+    ex.add_argument("source", metavar="SOURCE")
+    ex.add_argument("--out", required=True, metavar="FILE", help="the table's file")
+    ex.add_argument("--format", default=None, choices=("parquet", "csv", "text"), help="default: by the suffix")
+    common(ex)
+    co = rs.add_parser("compact", help="compact populations (Wilson's CRA, a quick filter) and judge them",
+                       description="Compact each SOURCE by each --method and compare them on the same states "
+                       "(every state of a task that lists them, Woods2; else sampled sensor states): rules kept, "
+                       "the share of states where the compacted set's greedy answer is the full population's, "
+                       "and greedy episodes of the compacted set alone beside the full population's.")
+    co.add_argument("sources", nargs="+", metavar="SOURCE")
+    co.add_argument("--method", default="cra,filter", help="cra (Wilson's compact ruleset algorithm), filter (drop "
+                    "inexperienced and inaccurate rules, keep the best per niche), or both comma-separated (default)")
+    co.add_argument("--out", default=None, metavar="FILE", help="write the compacted rule table (one SOURCE, one "
+                    "--method)")
+    co.add_argument("--evaluation-episodes", type=int, default=100, metavar="K",
+                    help="greedy episodes of each set (default 100; 0: none)")
+    co.add_argument("--seed", type=int, default=2024, help="seed of the greedy episodes (default 2024)")
+    co.add_argument("--limit", type=int, default=20, help="compacted rules to show, for one source and method")
+    thresholds(co)
+    common(co)
+    ba = rs.add_parser("basic", help="the basic rules: rules that recur across runs, with their support",
+                       description="Rules that recur across runs (seeds, teachers, arenas): a rule of some run, "
+                       "supported by every run that holds it or a more general rule of its action; reported with "
+                       "their support, by bit and action name. By default the runs' reliable rules count "
+                       "(experience above theta_sub, error below epsilon_0).")
+    ba.add_argument("sources", nargs="+", metavar="SOURCE")
+    ba.add_argument("--min-support", type=int, default=2, help="least runs that hold a basic rule (default 2)")
+    ba.add_argument("--every-rule", action="store_true", help="count every rule, not only the reliable ones")
+    ba.add_argument("--compact", default=None, choices=("cra", "filter"),
+                    help="compact each run first and look for basic rules among the compacted sets")
+    listing(ba, 20)
+    thresholds(ba)
+    common(ba)
+    ru.set_defaults(func=cmd_rules)
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, with a mistake on the command line reported in one line (the usage text
     is one --help away) like every other error of the workbench."""
@@ -512,6 +632,7 @@ def parser() -> argparse.ArgumentParser:
     pop.add_argument("--all", action="store_true", help="show every rule")
     pop.add_argument("--robot", default=None, metavar="NAME", help="the robot's population, in a run of several")
     pop.set_defaults(func=cmd_population)
+    _rules_parser(sub)
     return p
 
 

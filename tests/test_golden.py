@@ -13,7 +13,6 @@ so the runs; the old loop with the same fix gave the same figures, bit for bit. 
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import sys
@@ -91,7 +90,7 @@ def _take_run(name: str) -> dict:
     and its population's digest."""
     spec = TAKEN_RUNS[name]
     result = run(spec)
-    return {"spec": dataclasses.asdict(spec),
+    return {"spec": spec.to_dict(),
             "columns": {k: v for k, v in result.columns.items() if k not in NEW_COLUMNS},
             "population_sha256": _digest(result.xcs)}
 
@@ -135,7 +134,7 @@ def test_the_data_covers_both_tasks_and_every_figure():
     and every figure the evaluations give (not a subset that would leave the rest unchecked)."""
     assert {DATA[name]["spec"]["task"] for name in RUNS} == {"woods2", "wall_follow"} and len(RUNS) >= 6
     assert len({DATA[name]["spec"]["teacher"] for name in RUNS}) >= 4
-    assert RUNS == list(TAKEN_RUNS) and all(DATA[name]["spec"] == dataclasses.asdict(spec)
+    assert RUNS == list(TAKEN_RUNS) and all(DATA[name]["spec"] == spec.to_dict()
                                             for name, spec in TAKEN_RUNS.items())  # the runs _take_run takes
     wall = set(WALL_FIGURES)
     assert all(set(figures) == wall for figures in DATA["evaluate"].values()) and len(DATA["evaluate"]) == 3

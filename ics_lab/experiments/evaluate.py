@@ -27,6 +27,11 @@ def population_for(task: Task, path: str | Path, robot: int = 0) -> XCS:
     """A saved population that fits robot ``robot`` of the task (a run folder stands for its
     population file; with several robots, robot ``robot``'s)."""
     name = task.robots[robot].name
+    from ics_lab.experiments.rules import is_rule_table, learner_for, load_rules
+
+    if is_rule_table(path):  # a rule table: its rules mapped by name onto the robot
+        spec = task.robots[robot]
+        return learner_for(load_rules(path), spec.bit_names, spec.action_names, f"{name} of task {task.name!r}")
     file = population_path(path, name if Path(path).is_dir() and task.n_robots > 1 else None)
     xcs = load_population(file)
     spec = task.robots[robot]
@@ -38,7 +43,10 @@ def population_for(task: Task, path: str | Path, robot: int = 0) -> XCS:
 
 
 def _is_population(policy: str) -> bool:
-    return policy.endswith(".npz") or Path(policy).is_dir()
+    """A saved population (.npz or a run folder) or a rule table (rules export's)."""
+    from ics_lab.experiments.rules import is_rule_table
+
+    return policy.endswith(".npz") or Path(policy).is_dir() or is_rule_table(policy)
 
 
 def _controllers(task: Task, policy: str, rng: np.random.Generator, keep_states: bool = False) -> list:
@@ -65,8 +73,8 @@ def evaluate(spec: RunSpec, policy: str, episodes: int = 5, seed: int = 2024) ->
     """Mean task metrics of a policy over greedy episodes, without learning or teaching, per robot.
 
     ``policy``: ``random``, a teacher spec (``wall_follower``), or a saved population
-    (a ``.npz`` or a run folder): its greedy policy, and where no rule matches, what its
-    coverer suggests (the most similar rule's action, or a random one). Every robot
+    (a ``.npz`` or a run folder) or a rule table (its rules mapped by name): its greedy
+    policy, and where no rule matches, what its coverer suggests (the most similar rule's action, or a random one). Every robot
     follows the policy (a run folder of several robots: each its own population). Every
     policy meets the same start poses and noise for the same ``seed``. Returns
     {robot name: {metric: mean}}.

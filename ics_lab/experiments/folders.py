@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import json
 import shutil
-from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -240,7 +239,7 @@ def run_state(folder: Path, job: Job, computed_with: dict[str, Any]) -> str:
         meta = json.loads((folder / "run.json").read_text())
     except (OSError, ValueError):
         return "missing"
-    if not isinstance(meta, dict) or meta.get("spec") != json.loads(json.dumps(asdict(job.spec))):
+    if not isinstance(meta, dict) or meta.get("spec") != json.loads(json.dumps(job.spec.to_dict())):
         return "missing"
     populations = [robot.get("population") for robot in meta.get("robots", []) if isinstance(robot, dict)]
     needed = ["results.parquet", *populations] + (["run.rrd"] if job.record else [])

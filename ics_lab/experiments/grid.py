@@ -69,6 +69,9 @@ def option_values(spec: RunSpec, grid_names: list[str]) -> dict[str, Any]:
     for name in grid_names:
         if name in TEACHING_OPTIONS:
             values[name] = getattr(spec, TEACHING_OPTIONS[name].name)
+    for name in ("init.rules", "init.parameters"):  # initial rules, where a run has them
+        if spec.init_rules is not None:
+            values[name] = getattr(spec, TEACHING_OPTIONS[name].name)
     for key in sorted(spec.xcs):
         values[f"xcs.{key}"] = spec.xcs[key]
     for key in sorted(spec.task_options):

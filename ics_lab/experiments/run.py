@@ -60,6 +60,12 @@ def _teaching(default: Any, grid: str, flag: str, kind: Callable[[str], Any], he
 
 
 _BUDGET, _RULES = TeachingBudget(), RuleGeneration()
+INIT_PARAMETERS = ("keep", "reset")  # as ics_lab.mining.recycling.PARAMETERS
+
+
+def _rules_file(text: str) -> str | None:
+    """--init-rules FILE; ``none`` (a grid's learning from scratch) for no rules."""
+    return None if text.strip().lower() in ("", "none") else text
 
 
 @dataclass
@@ -93,7 +99,24 @@ class RunSpec:
                                              "initial fitness of taught rules (default: F_I)")
     covering: str = _teaching(RandomCovering.name, "covering", "--covering", str, "autonomous covering: Wilson's random, "
                               "or from the most similar rule", tuple(COVERINGS))
+    # Recycling: the learners start from the rules of a rule table or a population, mapped by name.
+    init_rules: str | None = _teaching(None, "init.rules", "--init-rules", _rules_file,
+                                       "start every learner from the rules of FILE (a rule table of ics-lab rules "
+                                       "export, a population .npz or a run folder), mapped by bit and action name; "
+                                       "none: an empty population")
+    init_parameters: str = _teaching("keep", "init.parameters", "--init-parameters", str,
+                                     "with --init-rules: keep the rules' prediction, error, fitness and experience, "
+                                     "or reset them to the learner's initial values", INIT_PARAMETERS)
     label: str = ""  # a sweep's setting (e.g. "xcs.N=400"), so that run ids stay unique
+
+    def to_dict(self) -> dict[str, Any]:
+        """The spec as data (run.json, sweep.json): every field, but the recycling ones where
+        they are at their defaults, so that a run without initial rules is written as before."""
+        data = asdict(self)
+        for name in ("init_rules", "init_parameters"):
+            if data[name] == RunSpec.__dataclass_fields__[name].default:
+                del data[name]
+        return data
 
     def __post_init__(self) -> None:
         # The robots' teachers joined by + (a run's --teacher may join them by commas too).
@@ -120,6 +143,9 @@ class RunSpec:
             except ConfigError as exc:
                 flag = TEACHING_OPTIONS_BY_FIELD[name].metadata["flag"]
                 raise ConfigError(f"{flag} {getattr(self, name)}: {exc}") from None
+        if self.init_rules is None and self.init_parameters != "keep":
+            raise ConfigError(f"--init-parameters {self.init_parameters} needs --init-rules FILE: it says what "
+                              "becomes of the initial rules' parameters")
         for option in TEACHING_OPTIONS.values():
             value, choices = getattr(self, option.name), option.metadata["choices"]
             if choices and value not in choices:
@@ -254,9 +280,22 @@ def computed_with(spec: RunSpec | None = None) -> dict[str, Any]:
     for name, value in sorted((spec.task_options if spec is not None else {}).items()):
         if isinstance(value, str) and value and Path(value).is_file():
             inputs[name] = hashlib.sha256(Path(value).read_bytes()).hexdigest()[:16]
+    if spec is not None and spec.init_rules is not None:  # the initial rules are an input too
+        inputs["init_rules"] = _fingerprint(Path(spec.init_rules))
     if inputs:
         found["inputs"] = inputs
     return found
+
+
+def _fingerprint(path: Path) -> str:
+    """SHA-256 of a file, or of a run folder's run.json and population files ("" if there is none)."""
+    digest = hashlib.sha256()
+    files = [path] if path.is_file() else sorted([*path.glob("population*.npz"), *path.glob("run.json")]) \
+        if path.is_dir() else []
+    for file in files:
+        digest.update(file.name.encode())
+        digest.update(file.read_bytes())
+    return digest.hexdigest()[:16] if files else ""
 
 
 def build(spec: RunSpec, teacher_option: str = "--teacher") -> tuple[Task, list[Session], list[str]]:
@@ -294,6 +333,14 @@ def build(spec: RunSpec, teacher_option: str = "--teacher") -> tuple[Task, list[
         learner_rng, teacher_rng = robot_rngs[2 * i], robot_rngs[2 * i + 1]
         xcs = XCS(config, n_actions=robot.n_actions, n_bits=robot.n_bits, seed=learner_rng,
                   coverer=COVERINGS[spec.covering]())
+        if spec.init_rules is not None:  # draws no random number
+            from ics_lab.experiments.rules import initial_rules
+
+            try:
+                initial_rules(spec.init_rules, xcs, task, i, spec.init_parameters)
+            except BaseException:
+                task.close()
+                raise
         teacher = teacher_specs[i].build(task, teacher_rng, robot=i)
         sessions.append(Session(
             xcs, teacher,
@@ -456,7 +503,7 @@ def save_run(result: RunResult, out: Path, task: Task, teachers: list[str], dura
     meta = {
         "ics_lab_version": ics_lab.__version__,
         "computed_with": computed_with(result.spec),
-        "spec": asdict(result.spec),
+        "spec": result.spec.to_dict(),
         "task_options": options,  # every option of the task, defaults included
         "run_id": result.spec.run_id,
         "robots": [{"name": robot.name, "team": robot.team, "role": robot.role, "teacher": teacher,

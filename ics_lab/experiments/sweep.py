@@ -21,7 +21,7 @@ import re
 import shutil
 import sys
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, TextIO
 from collections.abc import Callable
@@ -113,7 +113,7 @@ class Sweep:
         """What sweep.json holds: everything that decides the runs' files (a RunSpec field
         added by a later ics-lab makes an older folder another sweep's: --force, or a new
         folder)."""
-        base = asdict(self.base)
+        base = self.base.to_dict()
         for key in ("teacher", "seed", "label"):
             base.pop(key)
         return {"format": SWEEP_FORMAT, "task": self.base.task, "teachers": list(self.teachers),

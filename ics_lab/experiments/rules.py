@@ -1,0 +1,321 @@
+"""Rule tables at work (``ics-lab rules`` and ``--init-rules``): rules read from a table or a
+saved population with their names, written readably, compacted and judged on the task,
+their basic rules found across runs, and recycled as a new run's initial rules.
+
+A *source* is a rule table (Parquet, CSV or text written by ``rules export``), a population
+file, or a run folder; a population takes its bit and action names, task and options from
+its run's run.json, or from ``task`` where there is none.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ics_lab.errors import ConfigError, FileFormatError, IcsLabError
+from ics_lab.mining import rules as rule_tables
+from ics_lab.mining.basic import BasicRule, basic_rules
+from ics_lab.mining.compaction import METHODS, Compacted, agreement, cra, quick_filter
+from ics_lab.mining.differences import short_condition_text
+from ics_lab.mining.recycling import map_rules, recycle
+from ics_lab.mining.rules import NamedRule, RuleTable
+from ics_lab.plugins import load_task
+from ics_lab.task import Task
+from ics_lab.xcs import XCS, XCSConfig
+
+SORTS = ("strength", "numerosity", "fitness", "prediction", "experience", "specificity")
+
+
+def is_rule_table(path: str | Path) -> bool:
+    """Whether ``path`` is a file that reads as a rule table (by its contents)."""
+    p = Path(path)
+    return p.is_file() and rule_tables.sniff(p) in ("parquet", "csv", "text")
+
+
+def load_rules(path: str | Path, robot: str | None = None, task: str | None = None,
+               options: dict[str, Any] | None = None) -> RuleTable:
+    """The rule table a source stands for (module docstring)."""
+    from ics_lab.experiments.differences import _entries
+    from ics_lab.experiments.run import load_population
+
+    p = Path(path)
+    if not p.exists():
+        raise FileFormatError(f"{path}: no such file or folder; give a rule table (.parquet, .csv, .txt), a "
+                              "population .npz or a run folder")
+    if p.is_file() and rule_tables.sniff(p) != "population":
+        return rule_tables.read(p)
+    entries = _entries(str(path), robot)
+    if len(entries) > 1:
+        raise ConfigError(f"{path}: a run of {len(entries)} robots ({', '.join(e.robot for e in entries)}); name one "
+                          f"with --robot")
+    entry = entries[0]
+    xcs = load_population(entry.file)
+    record = entry.record()
+    if entry.run is not None and record is not None and "bits" in record:
+        spec = entry.run.get("spec", {})
+        full = entry.run.get("task_options", {}) or {}
+        return rule_tables.from_learner(xcs, record["bits"], record["actions"], str(spec.get("task", "")),
+                                        str(full.get("encoder", "")), dict(spec.get("task_options") or {}),
+                                        source=str(path))
+    if task is None:
+        raise ConfigError(f"{path}: no run.json says which task this population is of (and so its bit and action "
+                          "names): give --task TASK")
+    instance = load_task(task)(np.random.default_rng(0), **(options or {}))
+    try:
+        named = next((r for r in instance.robots if r.name == (entry.robot or "robot0")), instance.robots[0])
+        return rule_tables.from_learner(xcs, named.bit_names, named.action_names, task,
+                                        str((options or {}).get("encoder", "")),
+                                        dict(options or {}), source=str(path))
+    finally:
+        instance.close()
+
+
+# -- show ------------------------------------------------------------------------------------
+
+def _order(table: RuleTable, sort: str) -> list:
+    if sort not in SORTS:
+        raise ConfigError(f"--sort {sort!r}: use one of {', '.join(SORTS)}")
+    keys = {"strength": lambda r: -r.numerosity * r.fitness, "numerosity": lambda r: -r.numerosity,
+            "fitness": lambda r: -r.fitness, "prediction": lambda r: -r.prediction,
+            "experience": lambda r: -r.experience, "specificity": lambda r: r.specificity}
+    return sorted(table.rules, key=lambda r: (keys[sort](r), r.condition, r.action))
+
+
+def readable(table: RuleTable, rule: Any, full: bool = False) -> str:
+    """One rule a line, e.g. "ir_front<0.03, ir_right>=0.09 -> turn_left  p=812 e=3 F=0.91 n=12 exp=40 (ga)":
+    the condition short (a sensor's levels and a camera object's bits as one term) or with
+    ``full`` every specified bit."""
+    care, value = rule.care_value()
+    if full:
+        condition = rule_tables.rule_line(table, rule).split(" -> ")[0]
+    else:
+        condition = short_condition_text(care, value, table.bits)
+    return (f"{condition} -> {table.actions[rule.action]}  p={rule.prediction:.0f} e={rule.error:.0f} "
+            f"F={rule.fitness:.2f} n={rule.numerosity} exp={rule.experience} ({rule.origin})")
+
+
+def describe(table: RuleTable) -> str:
+    where = f"task {table.task}" + (f", encoder {table.encoder}" if table.encoder else "")
+    options = ", ".join(f"{k}={v}" for k, v in sorted(table.task_options.items()))
+    return (f"{table.source or 'rules'}: {len(table)} rules ({table.micro_size} micro) of {where}"
+            f"{' (' + options + ')' if options else ''}; {len(table.bits)} bits, actions "
+            f"{', '.join(table.actions)}")
+
+
+def show(table: RuleTable, limit: int | None = 20, full: bool = False, sort: str = "strength") -> str:
+    rules = _order(table, sort)
+    shown = rules if limit is None else rules[:limit]
+    lines = [describe(table)] + [f"  {readable(table, r, full)}" for r in shown]
+    if len(shown) < len(rules):
+        lines.append(f"  ... {len(rules) - len(shown)} more (--all shows every rule)")
+    return "\n".join(lines)
+
+
+def export(table: RuleTable, out: str | Path, fmt: str | None = None) -> str:
+    """Write the table; returns the format written."""
+    out = Path(out)
+    if out.is_dir():
+        raise ConfigError(f"--out {out}: is a folder; give a file (.parquet, .csv, .txt or .rules)")
+    return rule_tables.write(table, out, fmt)
+
+
+# -- states, learners and evaluation ---------------------------------------------------------
+
+def _task_for(table: RuleTable, options: dict[str, Any] | None = None) -> tuple[Task, int]:
+    """The table's task (with its options, or ``options``) and the index of its robot of the table's bits."""
+    if not table.task:
+        raise ConfigError(f"{table.source}: the table names no task; give a table written from a run")
+    task = load_task(table.task)(np.random.default_rng(0), **(table.task_options if options is None else options))
+    index = next((i for i, r in enumerate(task.robots) if tuple(r.bit_names) == table.bits), None)
+    if index is None:
+        task.close()
+        raise ConfigError(f"{table.source}: task {table.task!r} with these options has no robot of the table's "
+                          f"{len(table.bits)} bits; give the options the rules were learned with")
+    return task, index
+
+
+def states_for(table: RuleTable, episodes: int = 4, seed: int = 12345) -> tuple[list[np.ndarray], str]:
+    """The states to judge the table's rules on, and what they are: every state of a task
+    that lists them (Woods2's cells), else the sensor states ``ics-lab agree`` samples."""
+    from ics_lab.experiments.evaluate import sample_states
+    from ics_lab.experiments.run import RunSpec
+
+    task, index = _task_for(table)
+    try:
+        every = task.states(index)
+    finally:
+        task.close()
+    if every is not None:
+        return list(every), (f"every state {table.task} lists ({len(every)}, of which "
+                             f"{len({s.tobytes() for s in every})} distinct)")
+    states = sample_states(RunSpec(table.task, task_options=table.task_options), episodes=episodes, seed=seed,
+                           robot=index)
+    return states, (f"{len(states)} sensor states sampled in {episodes} episodes ({len({s.tobytes() for s in states})} "
+                    "distinct)")
+
+
+def coverer_for(name: str) -> Any:
+    from ics_lab.experiments.run import COVERINGS
+
+    return COVERINGS.get(name, COVERINGS["random"])()
+
+
+def learner_for(table: RuleTable, bits: tuple[str, ...], actions: tuple[str, ...], target: str) -> XCS:
+    """A learner holding the table's rules mapped by name onto ``bits`` and ``actions``, with the
+    covering it was learned with (for greedy use: evaluation, agreement)."""
+    mapped = table.with_rules(map_rules(table, bits, actions, target))
+    mapped = RuleTable(mapped.task, tuple(bits), tuple(actions), mapped.rules, mapped.encoder, mapped.task_options,
+                       mapped.covering, mapped.source)
+    return mapped.learner(coverer=coverer_for(table.covering))
+
+
+def _evaluate(table: RuleTable, episodes: int, seed: int) -> dict[str, float]:
+    from ics_lab.experiments.evaluate import evaluate
+    from ics_lab.experiments.run import RunSpec
+
+    task, index = _task_for(table)
+    name = task.robots[index].name
+    task.close()
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "rules.parquet"
+        rule_tables.write(table, path)
+        return evaluate(RunSpec(table.task, task_options=table.task_options), str(path), episodes=episodes,
+                        seed=seed)[name]
+
+
+# -- compaction ------------------------------------------------------------------------------
+
+@dataclass
+class CompactionReport:
+    source: str
+    method: str
+    compacted: Compacted
+    agreement: float  # measured with the learners
+    figures: dict[str, float]  # greedy episodes of the compacted set
+    full_figures: dict[str, float]
+
+
+def thresholds(table: RuleTable, min_experience: int | None, max_error: float | None) -> tuple[int, float]:
+    """The quick filter's bounds: given, else the learner's own test of a subsumer at the
+    task's XCS parameters (experience above theta_sub, error below epsilon_0)."""
+    config = XCSConfig().replace(**getattr(load_task(table.task), "xcs_defaults", {})) if table.task else XCSConfig()
+    return (config.theta_sub + 1 if min_experience is None else min_experience,
+            config.epsilon_0 if max_error is None else max_error)
+
+
+def compact(table: RuleTable, method: str, states: list[np.ndarray], min_experience: int | None = None,
+            max_error: float | None = None) -> Compacted:
+    if method not in METHODS:
+        raise ConfigError(f"--method {method!r}: use one of {', '.join(METHODS)}")
+    if not len(table):
+        raise ConfigError(f"{table.source}: no rules to compact")
+    if method == "cra":
+        return cra(table, states)
+    least, bound = thresholds(table, min_experience, max_error)
+    return quick_filter(table, states, least, bound)
+
+
+def compare_compactions(sources: list[str], methods: list[str], robot: str | None = None, task: str | None = None,
+                        episodes: int = 4, evaluation_episodes: int = 100, seed: int = 2024,
+                        min_experience: int | None = None, max_error: float | None = None
+                        ) -> tuple[list[CompactionReport], str]:
+    """Every source compacted by every method, judged on the same states and the same greedy
+    episodes; returns the reports and what the states were."""
+    if evaluation_episodes < 0:
+        raise ConfigError(f"--evaluation-episodes {evaluation_episodes}: use an integer >= 0 (0: no episodes)")
+    bad = [m for m in methods if m not in METHODS]
+    if bad or not methods:
+        raise ConfigError(f"--method {','.join(methods)!r}: use one or more of {', '.join(METHODS)}, comma-separated")
+    reports, what = [], ""
+    for source in sources:
+        table = load_rules(source, robot, task)
+        states, what = states_for(table, episodes)
+        full = table.learner(coverer=coverer_for(table.covering))
+        full_figures = _evaluate(table, evaluation_episodes, seed) if evaluation_episodes else {}
+        for method in methods:
+            done = compact(table, method, states, min_experience, max_error)
+            learner = done.table.learner(coverer=coverer_for(table.covering))
+            figures = _evaluate(done.table, evaluation_episodes, seed) if evaluation_episodes else {}
+            reports.append(CompactionReport(source, method, done, agreement(full, learner, states), figures,
+                                            full_figures))
+    return reports, what
+
+
+def format_compactions(reports: list[CompactionReport], what: str, metrics: tuple[str, ...]) -> str:
+    from tabulate import tabulate
+
+    figures = [m for m in metrics if reports and m in (reports[0].figures or {})]
+    rows = []
+    for r in reports:
+        full = r.compacted.steps["rules"]
+        rows.append([r.source, r.method, f"{len(r.compacted.table)}", f"{full}", f"{r.compacted.table.micro_size}",
+                     f"{r.agreement:.3f}"]
+                    + [f"{r.figures[m]:.3f} ({r.full_figures[m]:.3f})" for m in figures])
+    head = ["source", "method", "rules kept", "of", "micro", "agreement"] + [f"{m} (full)" for m in figures]
+    text = tabulate(rows, head, tablefmt="plain", disable_numparse=True,
+                    colalign=("left", "left") + ("right",) * (len(head) - 2))
+    return f"agreement: share of {what} where the compacted set's greedy answer is the full population's\n{text}"
+
+
+# -- basic rules -----------------------------------------------------------------------------
+
+def find_basic(sources: list[str], robot: str | None = None, task: str | None = None, min_support: int = 2,
+               reliable: bool = True, min_experience: int | None = None, max_error: float | None = None,
+               compaction: str | None = None, episodes: int = 4) -> tuple[list[BasicRule], list[RuleTable]]:
+    """The basic rules of the sources' rules: their reliable rules (or every rule), or their
+    compacted sets (``compaction``: cra or filter)."""
+    tables = [load_rules(s, robot, task) for s in sources]
+    if len(tables) < 2:
+        raise ConfigError(f"rules basic needs two or more runs (rule tables, populations or run folders), got "
+                          f"{len(tables)}")
+    first = tables[0]
+    for t in tables[1:]:
+        if t.bits != first.bits or t.actions != first.actions:
+            raise ConfigError(f"{t.source} and {first.source} are not of the same bits and actions: basic rules are "
+                              "found among runs of one task and encoder")
+    if min_support < 1:
+        raise ConfigError(f"--min-support {min_support}: use an integer >= 1")
+    least, bound = 0, float("inf")
+    if compaction is not None:
+        states, _ = states_for(first, episodes)
+        tables = [compact(t, compaction, states, min_experience, max_error).table for t in tables]
+    elif reliable:
+        least, bound = thresholds(first, min_experience, max_error)
+    return basic_rules(tables, min_support, least, bound), tables
+
+
+def format_basic(found: list[BasicRule], tables: list[RuleTable], limit: int | None = 20, full: bool = False) -> str:
+    first = tables[0]
+    lines = [f"basic rules of {len(tables)} runs ({', '.join(t.source for t in tables)}): {len(found)}"]
+    for b in found if limit is None else found[:limit]:
+        rule = NamedRule(b.condition, b.action, b.prediction, 0.0, 1.0, b.numerosity, 0)
+        care, value = rule.care_value()
+        condition = (rule_tables.rule_line(first, rule).split(" -> ")[0] if full
+                     else short_condition_text(care, value, first.bits))
+        general = b.support - b.exact
+        lines.append(f"  {condition} -> {first.actions[b.action]}  support {b.support}/{len(tables)} "
+                     f"({b.exact} exact{f', {general} by a more general rule' if general else ''}), "
+                     f"p={b.prediction:.0f}, n={b.numerosity}")
+    if limit is not None and len(found) > limit:
+        lines.append(f"  ... {len(found) - limit} more (--all shows every one)")
+    return "\n".join(lines)
+
+
+# -- recycling -------------------------------------------------------------------------------
+
+def initial_rules(path: str, xcs: XCS, task: Task, robot: int, parameters: str) -> int:
+    """Put the rules of ``path`` (``--init-rules``) into robot ``robot``'s new learner, mapped by
+    name; every error names the option and the file."""
+    named = task.robots[robot]
+    try:
+        table = load_rules(path, task=task.name)
+        return recycle(xcs, table, named.bit_names, named.action_names, parameters,
+                       target=f"{named.name} of task {task.name!r}")
+    except IcsLabError as exc:
+        text = str(exc)
+        text = text if text.startswith(str(path)) else f"{path}: {text}"
+        raise type(exc)(f"--init-rules {text}") from None
