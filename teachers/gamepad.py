@@ -111,6 +111,8 @@ class GamepadTeacher(PersonTeacher):
     def open(self) -> None:
         if self.device is None:
             self.device, self.pump = open_joystick(self.pad)
+        else:  # a stand-in reads its own state when pumped
+            self.pump = getattr(self.device, "pump", self.pump)
 
     def close(self) -> None:
         pad = self.device

@@ -282,7 +282,7 @@ def _session(spec: RunSpec, task: Any, sessions: list, teacher_texts: list[str],
             parts.append("ALARM " + session.alarm.removeprefix("proximity alarm: "))
         if state["paused"]:
             parts.append("p resumes, x quits")
-        status.show(mode, " | ".join(parts))
+        status.show(mode + (" alarm" if session.alarm else ""), " | ".join(parts))  # elsewhere: a line per change
 
     def command(name: str) -> None:
         if name == "quit":
