@@ -551,3 +551,24 @@ def test_replay_refuses_another_task(tmp_path):
     woods = load_task("woods2")(np.random.default_rng(0))
     with pytest.raises(IcsLabError, match="taught on task 'wall_follow', not 'woods2'"):
         parse_teacher(f"replay:{result.session_file}").build(woods, np.random.default_rng(0))
+
+
+def test_on_soccer_the_person_teaches_one_robot_and_the_others_follow_their_teachers(tmp_path):
+    device = FakeTerminal(lambda k: b"w" if k < 20 else b"s" if k < 30 else b"")
+    spec = RunSpec(task="soccer", seed=0, problems=1, task_options={"team_size": 2, "episode_steps": 40},
+                   trigger="any", teachings=None, steps_per_teaching=1)
+    result = teach(spec, tmp_path / "pitch", TeachSettings(robot="blue_goalkeeper", others="striker", live=None,
+                                                           realtime=1000.0, episodes=1),
+                   stream=io.StringIO(), device=device, clock=device.clock)
+    session = read_session(result.session_file)
+    assert session.header["robot"] == "blue_goalkeeper" and session.header["robot_index"] == 1
+    names = session.action_names
+    taught = [names[s["action"]] for s in session.taught()]
+    assert taught[:19] == ["forward"] * 19 and "back" in taught  # s drives back on the pitch
+    assert all("mouth" in s["readings"] and len(s["readings"]["ir"]) == 8 for s in session.steps)
+    meta = json.loads((tmp_path / "pitch" / "run.json").read_text())
+    assert [(r["name"], r["teacher"]) for r in meta["robots"]] == [("blue_striker", "striker"),
+                                                                    ("blue_goalkeeper", "keyboard")]
+    table = __import__("pyarrow.parquet").parquet.read_table(tmp_path / "pitch" / "results.parquet").to_pydict()
+    taught_by = dict(zip(table["robot"], table["taught_steps"]))
+    assert taught_by["blue_goalkeeper"] == len(taught) and taught_by["blue_striker"] > 0  # the striker taught its own

@@ -133,6 +133,10 @@ class TeachingSession:
         return [s for s in self.steps if s["mode"] == "teaching"]
 
 
+def _number(x: object) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
 def _bad(path: Path, line: int, what: str) -> FileFormatError:
     return FileFormatError(f"{path}: line {line}: {what}; give a {FILE} written by ics-lab teach")
 
@@ -198,8 +202,7 @@ def read_session(path: str | Path) -> TeachingSession:
             raise _bad(path, number, f"mode {mode!r} is not one of {', '.join(MODES)}")
         readings = obj.get("readings", {})
         if not isinstance(readings, dict) or not all(
-                isinstance(v, list) and all(isinstance(x, (int, float)) and math.isfinite(x) for x in v)
-                for v in readings.values()):
-            raise _bad(path, number, "readings are not lists of numbers")
+                all(_number(x) for x in v) if isinstance(v, list) else _number(v) for v in readings.values()):
+            raise _bad(path, number, "readings are not numbers or lists of numbers")
         session.steps.append(obj)
     return session
