@@ -181,8 +181,9 @@ def _open_viewer(url: str, viewer: str, say: Callable[[str], None]) -> None:
             raise SetupError("--viewer open: no display here to open the viewer on (neither DISPLAY nor "
                              f"WAYLAND_DISPLAY is set); use --viewer none and connect a viewer from a machine with a "
                              f"display through an ssh tunnel to this port (rerun --connect {url})")
+        port = url.rsplit(":", 1)[-1].split("/", 1)[0]
         say(f"no display here: the live view is served at {url}; from a machine with a display, tunnel that port "
-            f"(ssh -L PORT:127.0.0.1:PORT) and run rerun --connect {url}")
+            f"(ssh -L {port}:127.0.0.1:{port} THIS-MACHINE) and run rerun --connect {url}")
         return
     binary = rerun_binary()
     env = {**os.environ, "RERUN_ANALYTICS": "0"}
