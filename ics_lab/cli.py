@@ -525,7 +525,8 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2",
                    help="also vary an option over values; repeatable (a run per combination). NAME is one of "
                    "teaching.budget, teaching.steps, teaching.trigger, teaching.condition, teaching.prediction, "
-                   "teaching.error, teaching.fitness, covering, xcs.NAME, task.NAME")
+                   "teaching.error, teaching.fitness, covering, init.rules (initial rules: a file, or none to start empty), "
+                   "init.parameters, xcs.NAME, task.NAME")
     c.add_argument("--milestones", default=None, metavar="K1,K2",
                    help="exploit problems to summarise at (default: 50, 100, 200, 500, 1000, 5000 up to --problems)")
     c.add_argument("--workers", type=int, default=None, help="parallel runs (default: the number of cores)")
