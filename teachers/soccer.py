@@ -1,6 +1,11 @@
-"""Scripted soccer teachers that see the pitch (the robots' poses and the ball): a striker,
-a goalkeeper and a supporter. Each returns an action of the soccer task's set. The
-striker's and the goalkeeper's moves are functions of the poses (``striker_action``,
+"""Scripted soccer teachers: a striker, a goalkeeper and a supporter. Each returns an action
+of the soccer task's set.
+
+The striker sees what its robot senses by default (``sees=sensors``: its bits, the
+teaching based on sensor information of the seed), or the pitch (``sees=world``: the
+robots' poses and the ball, teaching based on observation). The goalkeeper and the
+supporter see the pitch: the own goal they keep to is behind them, out of the camera's
+view. The moves that see the pitch are functions of the poses (``striker_action``,
 ``goalkeeper_action``), which the soccer task's scripted opponents play too."""
 
 from __future__ import annotations
@@ -11,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ics_lab.errors import ConfigError
+from ics_lab.options import OptionSpec
 from ics_lab.teacher import Teacher, View
 
 if TYPE_CHECKING:
@@ -83,6 +89,24 @@ def striker_action(pose: tuple[float, float, float], ball: tuple[float, float], 
     return _towards(pose, *spot, face=ball)
 
 
+def sensed_striker_action(bits: dict[str, int]) -> int:
+    """The striker's move from the robot's own bits (the soccer task's names): with the ball in
+    the mouth, push it on, steering to the opponents' goal where the camera sees it; else turn
+    to the ball where the camera sees it (on the spot when it is near) and drive at it, and
+    turn on the spot to look for it."""
+    if bits["ball.held"]:
+        if bits["opp_goal.seen"] and not bits["opp_goal.centre"]:
+            return VEER_LEFT if bits["opp_goal.left"] else VEER_RIGHT
+        return FORWARD
+    if not bits["ball.seen"]:
+        return SPIN_LEFT
+    if bits["ball.left"]:
+        return SPIN_LEFT if bits["ball.near"] else VEER_LEFT
+    if bits["ball.right"]:
+        return SPIN_RIGHT if bits["ball.near"] else VEER_RIGHT
+    return FORWARD
+
+
 def goalkeeper_action(pose: tuple[float, float, float], ball: tuple[float, float], home: tuple[float, float]) -> int:
     """Stay on the line from the own goal (``home``, the middle of its goal line) to the ball,
     ``KEEPER_LINE`` out from the goal line and within the mouth, facing the ball."""
@@ -93,12 +117,25 @@ def goalkeeper_action(pose: tuple[float, float, float], ball: tuple[float, float
 
 
 class Striker(_SoccerTeacher):
-    """Get behind the ball relative to the opponents' goal, then push it towards the goal."""
+    """Seeing its robot's bits (``sees=sensors``, the default): go for the ball and push it,
+    steering to the opponents' goal when it is in view (``sensed_striker_action``). Seeing
+    the pitch (``sees=world``): get behind the ball relative to the opponents' goal, then
+    push it towards the goal (``striker_action``)."""
 
     name = "striker"
-    summary = "sees the pitch; gets behind the ball and pushes it towards the opponents' goal"
+    summary = ("sees its robot's bits (sees=sensors) or the pitch (sees=world); goes for the ball and pushes it "
+               "towards the opponents' goal")
+    sees = "sensors"
+    params = {"sees": OptionSpec(str, "sensors", "what the striker sees: sensors (its robot's bits) or world "
+                                 "(the pitch)", choices=("sensors", "world"))}
+
+    def __init__(self, task: Task, rng: np.random.Generator, robot: int = 0, **params: Any) -> None:
+        super().__init__(task, rng, robot, **params)
+        self._names = task.robots[robot].bit_names
 
     def advise(self, view: View) -> int | None:
+        if self.sees == "sensors":
+            return sensed_striker_action(dict(zip(self._names, view.bits.tolist())))
         game, pose, ball = self._state(view)
         return striker_action(pose, ball, game.opp_goal(view.robot))
 
