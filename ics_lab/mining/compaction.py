@@ -15,8 +15,9 @@ states that agree (weighted by how often each was met, where states repeat).
   3. drop from M(n) every rule whose addition to M(k-1) did not raise the agreement;
   4. from the rules left, build the final set greedily: add the rule that makes the most
      states agree (ties: the order of step 1) until the set agrees as M(n) does; where no
-     rule adds any, add the next in order; last, drop every rule (the last added first)
-     whose removal loses no agreement.
+     rule of step 3 adds any, add the rules of M(n) that do, in order (interactions
+     between rules can make step 3 drop one that is needed); last, drop every rule (the
+     last added first) whose removal loses no agreement.
 - ``filter``: a quick filter: drop inexperienced and inaccurate rules (experience at
   least ``min_experience``, error below ``max_error``: by default the learner's own test
   of a subsumer, more than theta_sub and below epsilon_0), then keep, at every state,
@@ -101,9 +102,10 @@ class _States:
         return fsa, pw
 
     @staticmethod
-    def answers(fsa: np.ndarray, pw: np.ndarray) -> np.ndarray:
-        """Each state's greedy answer as a bitmask of actions (0: no rule)."""
-        advocated = fsa > 0
+    def answers(fsa: np.ndarray, pw: np.ndarray, advocated: np.ndarray | None = None) -> np.ndarray:
+        """Each state's greedy answer as a bitmask of actions (0: no rule); ``advocated``: where
+        some rule advocates the action (default: where its fitness sum is positive)."""
+        advocated = fsa > 0 if advocated is None else advocated
         pa = np.where(advocated, pw / np.where(advocated, fsa, 1.0), -np.inf)
         best = pa.max(axis=1, keepdims=True)
         tied = advocated & (pa >= best - _TIE * np.abs(best))
@@ -130,27 +132,33 @@ class _Incremental:
         self.ev, self.reference = ev, reference
         self.fsa = np.zeros((len(ev.states), ev.n_actions))
         self.pw = np.zeros_like(self.fsa)
+        self.count = np.zeros(self.fsa.shape, dtype=np.int64)  # rules advocating each action
         self.agree = reference == 0  # the empty set answers "no rule"
         self.score = float(ev.weights[self.agree].sum())
 
-    def gain(self, r: int) -> float:
+    def _changed(self, r: int, sign: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The states rule r matches, and their sums and counts with it added (sign 1) or removed (-1)."""
         ev = self.ev
         idx = ev.matched[r]
+        fsa, pw, count = self.fsa[idx].copy(), self.pw[idx].copy(), self.count[idx].copy()
+        a = ev.action[r]
+        fsa[:, a] += sign * ev.fitness[r]
+        pw[:, a] += sign * ev.weighted[r]
+        count[:, a] += sign
+        return idx, fsa, pw, count, _States.answers(fsa, pw, count > 0) == self.reference[idx]
+
+    def gain(self, r: int, sign: int = 1) -> float:
+        """How much the agreement rises with rule r added (``sign=-1``: removed)."""
+        idx, _, _, _, now = self._changed(r, sign)
         if not len(idx):
             return 0.0
-        fsa, pw = self.fsa[idx].copy(), self.pw[idx].copy()
-        fsa[:, ev.action[r]] += ev.fitness[r]
-        pw[:, ev.action[r]] += ev.weighted[r]
-        now = _States.answers(fsa, pw) == self.reference[idx]
-        return float((ev.weights[idx] * (now.astype(float) - self.agree[idx])).sum())
+        return float((self.ev.weights[idx] * (now.astype(float) - self.agree[idx])).sum())
 
-    def add(self, r: int) -> None:
-        ev = self.ev
-        idx = ev.matched[r]
-        self.fsa[idx, ev.action[r]] += ev.fitness[r]
-        self.pw[idx, ev.action[r]] += ev.weighted[r]
-        now = _States.answers(self.fsa[idx], self.pw[idx]) == self.reference[idx]
-        self.score += float((ev.weights[idx] * (now.astype(float) - self.agree[idx])).sum())
+    def add(self, r: int, sign: int = 1) -> None:
+        """Add rule r (``sign=-1``: remove it)."""
+        idx, fsa, pw, count, now = self._changed(r, sign)
+        self.fsa[idx], self.pw[idx], self.count[idx] = fsa, pw, count
+        self.score += float((self.ev.weights[idx] * (now.astype(float) - self.agree[idx])).sum())
         self.agree[idx] = now
 
 
@@ -179,10 +187,7 @@ def cra(table: RuleTable, states: Sequence[np.ndarray], reference: np.ndarray | 
         if curve[n] > previous:
             kept.append(order[n])
         previous = curve[n]
-    chosen = np.zeros(len(rules), dtype=bool)
-    chosen[kept] = True
-    candidates = kept if _score(ev, reference, chosen) >= target else order[:n_star]
-    final = _greedy(ev, reference, candidates, target)
+    final = _greedy(ev, reference, kept, order[:n_star], target)
     out = [rules[i] for i in sorted(final, key=order.index)]
     agreement = _score(ev, reference, _mask(len(rules), final)) / total
     return Compacted("cra", table.with_rules(out), agreement,
@@ -195,22 +200,42 @@ def _mask(n: int, chosen: Sequence[int]) -> np.ndarray:
     return mask
 
 
-def _greedy(ev: _States, reference: np.ndarray, candidates: Sequence[int], target: float) -> list[int]:
-    """Step 4: the rule that makes the most states agree, one at a time, to the target; then pruned."""
+def _greedy(ev: _States, reference: np.ndarray, candidates: Sequence[int], rest: Sequence[int],
+            target: float) -> list[int]:
+    """Step 4: from ``candidates``, the rule that makes the most states agree, one at a time, to
+    the target; short of it, each rule of ``candidates`` left and then of ``rest`` (in order)
+    that raises the agreement, and last every rule left, in order, until the target; then the
+    set is pruned (the last added first) of rules it does not need."""
     grow = _Incremental(ev, reference)
     left = list(candidates)
     added: list[int] = []
     while left and grow.score < target:
         gains = [grow.gain(r) for r in left]
         best = int(np.argmax(gains))  # the first of the best: the order of step 1
-        pick = left.pop(best if gains[best] > 0 else 0)
+        if gains[best] <= 0:
+            break
+        pick = left.pop(best)
         grow.add(pick)
         added.append(pick)
+    given = set(candidates)
+    others = left + [r for r in rest if r not in given]
+    for r in others:
+        if grow.score >= target:
+            break
+        if grow.gain(r) > 0:
+            grow.add(r)
+            added.append(r)
+    for r in others:  # the whole of M(n) reaches the target: adding what is left, in order, does
+        if grow.score >= target:
+            break
+        if r not in added:
+            grow.add(r)
+            added.append(r)
     reached = grow.score
-    for r in reversed(list(added)):  # drop what the set does not need
-        trial = [x for x in added if x != r]
-        if _score(ev, reference, _mask(len(ev.action), trial)) >= reached:
-            added = trial
+    for r in reversed(list(added)):
+        if grow.score + grow.gain(r, -1) >= reached:
+            grow.add(r, -1)
+            added.remove(r)
     return added
 
 
