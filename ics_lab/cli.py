@@ -356,7 +356,8 @@ def cmd_rules(args: argparse.Namespace) -> int:
     if limit is not None and limit < 0:
         raise ConfigError(f"--limit {limit}: use a number >= 0, or --all")
     if args.rules_command == "show":
-        print(rules.show(rules.load_rules(args.source, args.robot, args.task, options), limit, args.full, args.sort))
+        print(rules.show(rules.load_rules(args.source, args.robot, args.task, options), limit, args.full, args.sort,
+                         label=args.source))
     elif args.rules_command == "export":
         table = rules.load_rules(args.source, args.robot, args.task, options)
         fmt = rules.export(table, args.out, args.format)

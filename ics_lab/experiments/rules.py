@@ -10,7 +10,7 @@ its run's run.json, or from ``task`` where there is none.
 from __future__ import annotations
 
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -98,18 +98,23 @@ def readable(table: RuleTable, rule: Any, full: bool = False) -> str:
             f"F={rule.fitness:.2f} n={rule.numerosity} exp={rule.experience} ({rule.origin})")
 
 
-def describe(table: RuleTable) -> str:
+def describe(table: RuleTable, label: str | None = None) -> str:
+    """A table's first line: what it is (``label``: where it was read from), its rules, task and names."""
     where = f"task {table.task}" + (f", encoder {table.encoder}" if table.encoder else "")
     options = ", ".join(f"{k}={v}" for k, v in sorted(table.task_options.items()))
-    return (f"{table.source or 'rules'}: {len(table)} rules ({table.micro_size} micro) of {where}"
+    name = table.source or "rules"
+    if label is not None and label != table.source:
+        name = f"{label}{f' (from {table.source})' if table.source else ''}"
+    return (f"{name}: {len(table)} rules ({table.micro_size} micro) of {where}"
             f"{' (' + options + ')' if options else ''}; {len(table.bits)} bits, actions "
             f"{', '.join(table.actions)}")
 
 
-def show(table: RuleTable, limit: int | None = 20, full: bool = False, sort: str = "strength") -> str:
+def show(table: RuleTable, limit: int | None = 20, full: bool = False, sort: str = "strength",
+         label: str | None = None) -> str:
     rules = _order(table, sort)
     shown = rules if limit is None else rules[:limit]
-    lines = [describe(table)] + [f"  {readable(table, r, full)}" for r in shown]
+    lines = [describe(table, label)] + [f"  {readable(table, r, full)}" for r in shown]
     if len(shown) < len(rules):
         lines.append(f"  ... {len(rules) - len(shown)} more (--all shows every rule)")
     return "\n".join(lines)
@@ -214,9 +219,11 @@ def compact(table: RuleTable, method: str, states: list[np.ndarray], min_experie
     if not len(table):
         raise ConfigError(f"{table.source}: no rules to compact")
     if method == "cra":
-        return cra(table, states)
-    least, bound = thresholds(table, min_experience, max_error)
-    return quick_filter(table, states, least, bound)
+        done = cra(table, states)
+    else:
+        least, bound = thresholds(table, min_experience, max_error)
+        done = quick_filter(table, states, least, bound)
+    return replace(done, table=done.table.with_rules(done.table.rules, f"{table.source} compacted by {method}"))
 
 
 def compare_compactions(sources: list[str], methods: list[str], robot: str | None = None, task: str | None = None,
