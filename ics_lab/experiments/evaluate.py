@@ -31,7 +31,10 @@ def population_for(task: Task, path: str | Path, robot: int = 0) -> XCS:
 
     if is_rule_table(path):  # a rule table: its rules mapped by name onto the robot
         spec = task.robots[robot]
-        return learner_for(load_rules(path), spec.bit_names, spec.action_names, f"{name} of task {task.name!r}")
+        try:
+            return learner_for(load_rules(path), spec.bit_names, spec.action_names, f"{name} of task {task.name!r}")
+        except ConfigError as exc:
+            raise ConfigError(f"{path}: {exc}") from None
     file = population_path(path, name if Path(path).is_dir() and task.n_robots > 1 else None)
     xcs = load_population(file)
     spec = task.robots[robot]

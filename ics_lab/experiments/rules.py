@@ -9,7 +9,9 @@ its run's run.json, or from ``task`` where there is none.
 
 from __future__ import annotations
 
+import contextlib
 import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -239,16 +241,39 @@ def compare_compactions(sources: list[str], methods: list[str], robot: str | Non
         raise ConfigError(f"--method {','.join(methods)!r}: use one or more of {', '.join(METHODS)}, comma-separated")
     reports, what = [], ""
     for source in sources:
-        table = load_rules(source, robot, task)
-        states, what = states_for(table, episodes)
-        full = table.learner(coverer=coverer_for(table.covering))
-        full_figures = _evaluate(table, evaluation_episodes, seed) if evaluation_episodes else {}
-        for method in methods:
-            done = compact(table, method, states, min_experience, max_error)
-            learner = done.table.learner(coverer=coverer_for(table.covering))
-            figures = _evaluate(done.table, evaluation_episodes, seed) if evaluation_episodes else {}
-            reports.append(CompactionReport(source, method, done, agreement(full, learner, states), figures,
-                                            full_figures))
+        with _naming(source):
+            found, what = _compactions(source, methods, robot, task, episodes, evaluation_episodes, seed,
+                                       min_experience, max_error)
+        reports += found
+    return reports, what
+
+
+@contextlib.contextmanager
+def _naming(path: str | Path) -> Iterator[None]:
+    """Errors about a source name it (where they do not already)."""
+    try:
+        yield
+    except IcsLabError as exc:
+        text = str(exc)
+        if str(path) in text:
+            raise
+        raise type(exc)(f"{path}: {text}") from None
+
+
+def _compactions(source: str, methods: list[str], robot: str | None, task: str | None, episodes: int,
+                 evaluation_episodes: int, seed: int, min_experience: int | None, max_error: float | None
+                 ) -> tuple[list[CompactionReport], str]:
+    """One source compacted by every method (``compare_compactions``)."""
+    table = load_rules(source, robot, task)
+    states, what = states_for(table, episodes)
+    full = table.learner(coverer=coverer_for(table.covering))
+    full_figures = _evaluate(table, evaluation_episodes, seed) if evaluation_episodes else {}
+    reports = []
+    for method in methods:
+        done = compact(table, method, states, min_experience, max_error)
+        learner = done.table.learner(coverer=coverer_for(table.covering))
+        figures = _evaluate(done.table, evaluation_episodes, seed) if evaluation_episodes else {}
+        reports.append(CompactionReport(source, method, done, agreement(full, learner, states), figures, full_figures))
     return reports, what
 
 
@@ -275,14 +300,17 @@ def find_basic(sources: list[str], robot: str | None = None, task: str | None = 
                compaction: str | None = None, episodes: int = 4) -> tuple[list[BasicRule], list[RuleTable]]:
     """The basic rules of the sources' rules: their reliable rules (or every rule), or their
     compacted sets (``compaction``: cra or filter)."""
-    tables = [load_rules(s, robot, task) for s in sources]
+    tables = []
+    for source in sources:
+        with _naming(source):
+            tables.append(load_rules(source, robot, task))
     if len(tables) < 2:
         raise ConfigError(f"rules basic needs two or more runs (rule tables, populations or run folders), got "
                           f"{len(tables)}")
     first = tables[0]
-    for t in tables[1:]:
+    for source, t in zip(sources[1:], tables[1:]):
         if t.bits != first.bits or t.actions != first.actions:
-            raise ConfigError(f"{t.source} and {first.source} are not of the same bits and actions: basic rules are "
+            raise ConfigError(f"{source} and {sources[0]} are not of the same bits and actions: basic rules are "
                               "found among runs of one task and encoder")
     if min_support < 1:
         raise ConfigError(f"--min-support {min_support}: use an integer >= 1")
