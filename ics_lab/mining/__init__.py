@@ -1,1 +1,2 @@
-"""Working with learned populations: agreement between them (compaction and recycling come later)."""
+"""Working with learned populations: agreement and differences between them, rule tables,
+compaction, basic rules across runs, and recycling rules into a new run."""
