@@ -572,3 +572,36 @@ def test_on_soccer_the_person_teaches_one_robot_and_the_others_follow_their_teac
     table = __import__("pyarrow.parquet").parquet.read_table(tmp_path / "pitch" / "results.parquet").to_pydict()
     taught_by = dict(zip(table["robot"], table["taught_steps"]))
     assert taught_by["blue_goalkeeper"] == len(taught) and taught_by["blue_striker"] > 0  # the striker taught its own
+
+
+# -- the session file in the folder protocol -------------------------------------------------------
+
+
+def test_a_run_replacing_a_taught_folder_takes_the_session_with_it(tmp_path):
+    result, _, _ = teach_with(tmp_path, FakeTerminal(zigzag), episodes=1)
+    folder = result.out
+    assert (folder / "teaching.jsonl").is_file() and (folder / "run.json").is_file()
+    (folder / "notes.txt").write_text("mine")  # not the workbench's: it stays
+    spec = RunSpec(task="wall_follow", teacher="wall_follower", problems=1, task_options={"episode_steps": 10})
+    with pytest.raises(ConfigError, match="already holds results"):
+        run(spec, folder)
+    assert (folder / "teaching.jsonl").is_file()  # refused: nothing touched
+    run(spec, folder, overwrite=True)
+    assert not (folder / "teaching.jsonl").exists()  # no old session beside the new run
+    assert json.loads((folder / "run.json").read_text())["spec"]["teacher"] == "wall_follower"
+    assert (folder / "notes.txt").read_text() == "mine"
+
+
+def test_a_killed_session_is_not_overwritten_by_the_next(tmp_path):
+    from ics_lab.experiments.teaching_log import TeachingLog
+
+    folder = tmp_path / "session"
+    log = TeachingLog(folder / "teaching.jsonl", {"task": "wall_follow", "robot": "robot0", "bits": [], "actions": []})
+    log.flush()  # the process is killed here: only the partial file is left
+    partial = folder / ".teaching.jsonl.partial"
+    kept = partial.read_bytes()
+    with pytest.raises(ConfigError, match=r"already holds results \(\.teaching\.jsonl\.partial\).*--force"):
+        teach_with(tmp_path, FakeTerminal(zigzag), episodes=1)
+    assert partial.read_bytes() == kept
+    result, _, session = teach_with(tmp_path, FakeTerminal(zigzag), episodes=1, force=True)
+    assert not partial.exists() and session.end is not None and session.steps

@@ -4,9 +4,10 @@ recognises a folder as its own, and what it may delete.
 A **run folder** (``ics-lab run --out DIR``, and each ``runs/NAME`` of a sweep) holds
 ``results.parquet``/``.csv``, ``population.npz`` (``population-ROBOT.npz`` per robot in a
 run of several), ``run.rrd`` when recorded, ``error.txt`` for a failed run of a sweep,
-and ``run.json``, written last: its presence marks a finished run, and it says what the
-run was computed with (``computed_with``: version and code fingerprint, see
-``ics_lab.provenance``).
+``teaching.jsonl`` when a person taught the run (``ics-lab teach``; while it runs, and
+after a kill, ``.teaching.jsonl.partial``), and ``run.json``, written last: its presence
+marks a finished run, and it says what the run was computed with (``computed_with``:
+version and code fingerprint, see ``ics_lab.provenance``).
 
 A **sweep folder** (``ics-lab compare``/``reproduce --out DIR``) holds ``sweep.json``
 (what the sweep is, written first), ``runs/``, and the comparison's tables and plots.
@@ -15,7 +16,9 @@ The rules:
 
 - The workbench replaces or deletes only files of the names it writes (the lists
   below), and only in a folder it recognised as its own: a ``run.json`` or
-  ``results.parquet`` that it wrote (they carry its marks), or a ``sweep.json``.
+  ``results.parquet`` that it wrote (they carry its marks), a teaching session (its
+  header says so: a session whose process was killed before the run's files were
+  written), or a ``sweep.json``.
   Anything else in the folder is left alone. A folder that holds files of these names
   but is not recognised is refused, ``--force`` or not: nothing there is touched.
 - One process at a time works in a folder (``ics_lab.files.FolderLock``).
@@ -33,13 +36,15 @@ from typing import TYPE_CHECKING, Any
 import pyarrow.parquet as pq
 
 from ics_lab.errors import ConfigError
+from ics_lab.experiments.teaching_log import FILE as SESSION_FILE, PARTIAL as SESSION_PARTIAL, is_session
 from ics_lab.files import atomic_path, cannot_write, not_a_folder, write_text_atomic
 from ics_lab.provenance import difference
 
 if TYPE_CHECKING:
     from ics_lab.experiments.sweep import Job, Sweep
 
-RUN_FILES = ("results.parquet", "results.csv", "run.rrd", "error.txt", "run.json")  # and population*.npz
+SESSION_FILES = (SESSION_FILE, SESSION_PARTIAL)  # a person's teaching session (ics-lab teach)
+RUN_FILES = ("results.parquet", "results.csv", "run.rrd", "error.txt", *SESSION_FILES, "run.json")  # and population*.npz
 SWEEP_FILES = ("results.parquet", "results.csv", "summary.parquet", "summary.csv", "tests.parquet", "tests.csv",
                "curves.png", "effort.png", "steps.png", "system_error.png")  # the last two: reproduce's
 MARKERS = ("results.parquet", "run.json")  # files that show a folder holds a run's results
@@ -71,8 +76,9 @@ def _table_is_ours(path: Path) -> bool:
 
 def run_folder_is_ours(folder: Path) -> bool:
     """Whether ``folder`` holds a run that the workbench wrote (finished, or cut short after
-    its table was written)."""
-    return _run_json_is_ours(folder / "run.json") or _table_is_ours(folder / "results.parquet")
+    its table was written, or a teaching session cut short before it was)."""
+    return _run_json_is_ours(folder / "run.json") or _table_is_ours(folder / "results.parquet") or \
+        any(is_session(folder / name) for name in SESSION_FILES)
 
 
 def _sweep_json(folder: Path) -> dict | None:

@@ -28,7 +28,7 @@ from ics_lab.errors import ConfigError, FileFormatError, UnknownNameError, Usage
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL, Recorder
 from ics_lab.experiments.driver import Driver, Pacer
 from ics_lab.experiments.results import write_table
-from ics_lab.experiments.folders import claim_run_folder, clear_run_folder
+from ics_lab.experiments.folders import SESSION_FILE, claim_run_folder, clear_run_folder
 from ics_lab.files import FolderLock, sync_file, sync_folder, write_text_atomic
 from ics_lab.provenance import provenance
 from ics_lab.ics.covering import SimilarityCovering
@@ -490,7 +490,9 @@ def save_run(result: RunResult, out: Path, task: Task, teachers: list[str], dura
     written, and run.json before this returns."""
     out.mkdir(parents=True, exist_ok=True)
     files = population_files(result.robots)
-    clear_run_folder(out, keep=("run.rrd", *files))  # a run this one replaces: its run files go
+    # a run this one replaces: its run files go (the recording and a person's session file are
+    # this run's own when written: a replaced run's went when the folder was claimed)
+    clear_run_folder(out, keep=("run.rrd", SESSION_FILE, *files))
     out.mkdir(parents=True, exist_ok=True)
     write_table(result.columns, out / "results", durable=durable)
     for learner, name in zip(result.learners, files):

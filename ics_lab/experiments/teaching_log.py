@@ -45,6 +45,7 @@ from ics_lab.errors import FileFormatError
 FORMAT = "ics-lab teaching session"
 VERSION = 1
 FILE = "teaching.jsonl"
+PARTIAL = f".{FILE}.partial"  # the session while it is written (and what a killed process leaves)
 MODES = ("teaching", "driving", "autonomous")
 
 
@@ -70,7 +71,7 @@ class TeachingLog:
 
     def __init__(self, path: str | Path, header: dict[str, Any]) -> None:
         self.path = Path(path)
-        self.partial = self.path.with_name(f".{self.path.name}.partial")
+        self.partial = self.path.with_name(f".{self.path.name}.partial")  # PARTIAL for FILE
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh: IO[str] | None = open(self.partial, "w", encoding="utf-8")  # noqa: SIM115 - closed by close()
         self.steps = 0
@@ -141,14 +142,31 @@ def _bad(path: Path, line: int, what: str) -> FileFormatError:
     return FileFormatError(f"{path}: line {line}: {what}; give a {FILE} written by ics-lab teach")
 
 
-def read_session(path: str | Path) -> TeachingSession:
-    """Read a session file (or a folder holding ``teaching.jsonl``), checking every line."""
+def session_file(path: str | Path) -> Path:
+    """The session file that ``path`` names: the file itself, or a folder's ``teaching.jsonl``
+    (its partial file when the process that wrote it was killed)."""
     path = Path(path)
     if path.is_dir():
         found = path / FILE
-        if not found.is_file() and (path / f".{FILE}.partial").is_file():
-            found = path / f".{FILE}.partial"  # a session whose process was killed
+        if not found.is_file() and (path / PARTIAL).is_file():
+            found = path / PARTIAL  # a session whose process was killed
         path = found
+    return path
+
+
+def is_session(path: Path) -> bool:
+    """Whether ``path`` is a file that starts with a teaching session's header (written by ics-lab teach)."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            header = json.loads(fh.readline())
+    except (OSError, ValueError):
+        return False
+    return isinstance(header, dict) and header.get("format") == FORMAT
+
+
+def read_session(path: str | Path) -> TeachingSession:
+    """Read a session file (or a folder holding ``teaching.jsonl``), checking every line."""
+    path = session_file(path)
     try:
         with open(path, encoding="utf-8") as fh:
             lines = fh.read().splitlines()
