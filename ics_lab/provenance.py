@@ -98,5 +98,7 @@ def difference(held: dict[str, Any] | None, here: dict[str, Any]) -> str:
     held_inputs, inputs = held.get("inputs") or {}, here.get("inputs") or {}
     for option in sorted(set(held_inputs) | set(inputs)):
         if held_inputs.get(option) != inputs.get(option):
-            return f"the file of task option {option} was {held_inputs.get(option)} there, {inputs.get(option)} here"
+            what = f"teacher parameter {option.removeprefix('teacher.')}" if option.startswith("teacher.") else \
+                f"task option {option}"
+            return f"the file of {what} was {held_inputs.get(option)} there, {inputs.get(option)} here"
     return ""

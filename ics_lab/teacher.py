@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
@@ -63,6 +64,14 @@ class Teacher(abc.ABC):
     # Why tests/test_conformance.py cannot ask this teacher for advice on its own (it needs a
     # person at a device, or a file); empty: it can, and is checked there.
     unattended: ClassVar[str] = ""
+
+    @classmethod
+    def input_files(cls, params: dict[str, Any]) -> dict[str, Path]:
+        """The files the teacher of these parameters reads, by parameter name: a run's
+        provenance holds their digests, so that a resumed sweep computes again the runs of a
+        file that changed. By default, every text parameter that names an existing file."""
+        return {key: Path(value) for key, value in params.items()
+                if isinstance(value, str) and value and Path(value).is_file()}
 
     def __init__(self, task: Task, rng: np.random.Generator, robot: int = 0, **params: Any) -> None:
         self.task = task

@@ -12,6 +12,7 @@ session keeps no images). It sees what the person saw: the robot's sensors.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -32,6 +33,14 @@ class ReplayTeacher(Teacher):
     sees = "sensors"
     unattended = "it needs a session file (replay:FILE); tests/test_teach.py checks it on sessions it records"
     params = {"session": OptionSpec(str, None, "the teaching.jsonl that ics-lab teach --out DIR wrote (or DIR)")}
+
+    @classmethod
+    def input_files(cls, params: dict[str, Any]) -> dict[str, Path]:
+        """The session file (a folder's teaching.jsonl), as the teacher reads it."""
+        from ics_lab.experiments.teaching_log import session_file
+
+        path = session_file(params["session"]) if params.get("session") else None
+        return {"session": path} if path is not None and path.is_file() else {}
 
     def __init__(self, task: Task, rng: np.random.Generator, robot: int = 0, **params: Any) -> None:
         super().__init__(task, rng, robot, **params)

@@ -574,7 +574,7 @@ def test_on_soccer_the_person_teaches_one_robot_and_the_others_follow_their_teac
     assert taught_by["blue_goalkeeper"] == len(taught) and taught_by["blue_striker"] > 0  # the striker taught its own
 
 
-# -- the session file in the folder protocol -------------------------------------------------------
+# -- the session file in the folder protocol and in a sweep's provenance ---------------------------
 
 
 def test_a_run_replacing_a_taught_folder_takes_the_session_with_it(tmp_path):
@@ -605,3 +605,53 @@ def test_a_killed_session_is_not_overwritten_by_the_next(tmp_path):
     assert partial.read_bytes() == kept
     result, _, session = teach_with(tmp_path, FakeTerminal(zigzag), episodes=1, force=True)
     assert not partial.exists() and session.end is not None and session.steps
+
+
+def test_a_changed_session_makes_a_resumed_sweep_compute_its_runs_again(tmp_path):
+    from ics_lab.experiments.compare import compare
+    from ics_lab.experiments.sweep import Sweep
+
+    result, _, _ = teach_with(tmp_path, FakeTerminal(zigzag), episodes=1)
+    session = result.session_file
+    sweep = Sweep(RunSpec("wall_follow", problems=1, task_options={"episode_steps": 20}),
+                  ("none", f"replay:{session}", f"replay:{result.out}"), 1)
+    out = tmp_path / "sweep"
+    compare(sweep, out, workers=1, quiet=True)
+    runs = sorted(p for p in (out / "runs").iterdir())
+    meta = {p.name: json.loads((p / "run.json").read_text()) for p in runs}
+    digests = {name: m["computed_with"].get("inputs", {}).get("teacher.session") for name, m in meta.items()}
+    assert digests["none-s0"] is None
+    replayed = [name for name in digests if name != "none-s0"]
+    assert len(replayed) == 2 and digests[replayed[0]] == digests[replayed[1]] is not None  # the file, or its folder
+    import io
+
+    stream = io.StringIO()
+    compare(sweep, out, workers=1, stream=stream)  # unchanged: every run kept
+    assert "3 already finished; nothing to run" in stream.getvalue()
+    lines = session.read_text().splitlines()
+    changed = [json.loads(line) for line in lines]
+    for step in changed:
+        if step.get("mode") == "teaching":
+            step["action"] = (step["action"] + 1) % 5
+    session.write_text("".join(json.dumps(line) + "\n" for line in changed))  # taught otherwise: another session
+    kept = (out / "runs" / "none-s0" / "run.json").stat().st_mtime_ns
+    stream = io.StringIO()
+    compare(sweep, out, workers=1, stream=stream)
+    log = stream.getvalue()
+    assert "1 already finished; 2 to run" in log
+    assert f"2 finished runs computed by other code (the file of teacher parameter session was {digests[replayed[0]]} " \
+           "there" in log
+    assert (out / "runs" / "none-s0" / "run.json").stat().st_mtime_ns == kept
+    for name in replayed:
+        now = json.loads((out / "runs" / name / "run.json").read_text())["computed_with"]["inputs"]["teacher.session"]
+        assert now != digests[name]
+
+
+def test_the_files_of_teacher_parameters_are_named_per_robot():
+    from ics_lab.experiments.run import teacher_inputs
+
+    assert teacher_inputs("none") == {} and teacher_inputs("replay:no/such/file") == {}
+    here = Path(__file__)
+    assert teacher_inputs(f"replay:{here}") == {"teacher.session": here}
+    assert teacher_inputs(f"none+replay:{here}") == {"teacher.1.session": here}
+    assert teacher_inputs(f"robot1=replay:{here}+robot0=none") == {"teacher.robot1.session": here}

@@ -24,7 +24,7 @@ from collections.abc import Callable
 import numpy as np
 
 import ics_lab
-from ics_lab.errors import ConfigError, FileFormatError, UnknownNameError, UsageError, did_you_mean
+from ics_lab.errors import ConfigError, FileFormatError, IcsLabError, UnknownNameError, UsageError, did_you_mean
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL, Recorder
 from ics_lab.experiments.driver import Driver, Pacer
 from ics_lab.experiments.results import write_table
@@ -36,7 +36,7 @@ from ics_lab.ics.rgc import CONDITIONS, RuleGeneration
 from ics_lab.ics.session import Session
 from ics_lab.ics.triggers import TRIGGERS, PaperTiming, TeachingBudget, make_trigger
 from ics_lab.options import OptionSpec, convert, split_pair
-from ics_lab.plugins import load_task, parse_teachers, teacher_parts
+from ics_lab.plugins import load_task, parse_teacher, parse_teachers, teacher_parts
 from ics_lab.task import Task
 from ics_lab.xcs import XCS, RandomCovering, XCSConfig
 
@@ -274,7 +274,8 @@ def computed_with(spec: RunSpec | None = None) -> dict[str, Any]:
     fingerprint of the package and of every task and teacher plug-in the registry finds,
     taken once per process, when its first run is built (so it is the code that ran, even if
     a file is edited during the run); and, under "inputs", the SHA-256 of every file a task
-    option names (a Woods2 map, an arena), so that a changed map is another run's input."""
+    option names (a Woods2 map, an arena), so that a changed map is another run's input, and
+    of every file a teacher parameter names (``teacher_inputs``: a replayed session)."""
     found = dict(_code())
     inputs = {}
     for name, value in sorted((spec.task_options if spec is not None else {}).items()):
@@ -282,8 +283,33 @@ def computed_with(spec: RunSpec | None = None) -> dict[str, Any]:
             inputs[name] = hashlib.sha256(Path(value).read_bytes()).hexdigest()[:16]
     if spec is not None and spec.init_rules is not None:  # the initial rules are an input too
         inputs["init_rules"] = _fingerprint(Path(spec.init_rules))
+    if spec is not None:
+        for key, path in teacher_inputs(spec.teacher).items():
+            inputs[key] = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
     if inputs:
         found["inputs"] = inputs
+    return found
+
+
+def teacher_inputs(text: str) -> dict[str, Path]:
+    """The files that the teachers of a ``--teacher`` text read (``Teacher.input_files``), keyed
+    ``teacher.PARAM`` (one spec for every robot), ``teacher.ROBOT.PARAM`` (robots named) or
+    ``teacher.K.PARAM`` (the K-th of several specs in order)."""
+    from ics_lab.plugins import teachers
+
+    parts = teacher_parts(text)
+    found: dict[str, Path] = {}
+    for k, part in enumerate(parts):
+        label = "" if len(parts) == 1 else f"{k}."
+        if "=" in part.split(":", 1)[0]:
+            robot, part = part.split("=", 1)
+            label = f"{robot.strip()}."
+        try:
+            parsed = parse_teacher(part)
+        except IcsLabError:  # not a teacher (the run refuses it): nothing it reads
+            continue
+        for param, path in teachers()[parsed.name].input_files(parsed.params).items():
+            found[f"teacher.{label}{param}"] = path
     return found
 
 
