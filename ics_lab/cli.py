@@ -35,9 +35,12 @@ def _interval(args: argparse.Namespace, recording: bool) -> int:
     return args.image_interval
 
 
-def _add_learning_options(p: argparse.ArgumentParser) -> None:
+def _add_learning_options(p: argparse.ArgumentParser, defaults: dict[str, str] | None = None) -> None:
+    """The learner's and the teaching options; ``defaults`` names the defaults a command sets
+    otherwise than RunSpec (by option name, as its help shows them)."""
     from ics_lab.experiments.run import TEACHING_OPTIONS
 
+    defaults = defaults or {}
     g = p.add_argument_group("learner and teaching")
     g.add_argument("--xcs", action="append", default=[], metavar="NAME=VALUE",
                    help="override an XCS parameter (Butz & Wilson names: N, beta, theta_GA, P_hash, ...); repeatable")
@@ -45,7 +48,8 @@ def _add_learning_options(p: argparse.ArgumentParser) -> None:
                    help="a task option (ics-lab tasks shows them); repeatable")
     for option in TEACHING_OPTIONS.values():  # declared once, on RunSpec
         meta = option.metadata
-        default = "" if option.default is None else f" (default {option.default})"
+        default = f" (default {defaults[option.name]})" if option.name in defaults else \
+            "" if option.default is None else f" (default {option.default})"
         metavar = "{" + ",".join(meta["choices"]) + "}" if meta["choices"] else "VALUE"
         g.add_argument(meta["flag"], dest=option.name, default=None, metavar=metavar, help=meta["help"] + default)
 
@@ -141,13 +145,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+TEACH_DEFAULTS = {"trigger": "any", "teachings": None, "steps_per_teaching": 1}  # ics-lab teach's own
+
+
 def cmd_teach(args: argparse.Namespace) -> int:
     from ics_lab.experiments.teach import TeachSettings, teach
 
     realtime = _realtime(args.realtime)
     live = None if args.live == "off" else _live(args.live)
     spec = _spec(args, args.task, "none", args.seed, 1)
-    for option, value in (("trigger", "any"), ("teachings", None), ("steps_per_teaching", 1)):
+    for option, value in TEACH_DEFAULTS.items():
         if getattr(args, option) is None:  # a person may step in at any step, without a limit
             setattr(spec, option, value)
     settings = TeachSettings(teacher=args.teacher, robot=args.robot, others=args.others, realtime=realtime,
@@ -198,7 +205,8 @@ def _teach_parser(sub: argparse._SubParsersAction) -> None:
                    help="when you let go, the robot takes its rules' best action (greedy, default) or explores as "
                    "in ics-lab run's explore problems")
     t.add_argument("--force", action="store_true", help="replace results already in --out")
-    _add_learning_options(t)
+    _add_learning_options(t, {"trigger": "any: you may step in at any step", "teachings": "-1: no limit",
+                              "steps_per_teaching": "1"})
     t.set_defaults(func=cmd_teach)
 
 

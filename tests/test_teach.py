@@ -204,9 +204,20 @@ class Pty:
                 return
 
     def status(self) -> str:
+        """The last status line drawn in full (each is drawn as CR, the line, erase to its end:
+        a read may end in the middle of one, which is not shown yet)."""
         lines = re.split(r"[\r\n]", self.screen.decode(errors="replace"))
-        shown = [line.replace("\x1b[K", "") for line in lines if line.startswith("[")]
+        shown = [line.removesuffix("\x1b[K") for line in lines if line.startswith("[") and line.endswith("\x1b[K")]
         return shown[-1] if shown else ""
+
+    def finish(self, limit: float = 120.0) -> int:
+        """Read the screen until the command exits (a terminal nobody reads can block its writes)."""
+        deadline = time.monotonic() + limit
+        while self.proc.poll() is None and time.monotonic() < deadline:
+            self.read(0.05)
+        self.read(0.2)
+        assert self.proc.poll() is not None, "the command did not exit: " + self.screen.decode(errors="replace")[-2000:]
+        return self.proc.returncode
 
     def until(self, condition, keys: bytes = b"", limit: float = 90.0) -> str:
         """Send ``keys`` every 50 ms (a held key's auto-repeat) until the status line meets ``condition``."""
@@ -240,9 +251,7 @@ def test_a_person_teaches_at_the_keyboard_in_a_terminal(tmp_path):
         status = term.until(lambda s: s.startswith("[autonomous]"))  # let go: the robot's rules act
         assert "by you" not in status and int(re.search(r"teachings (\d+)", status).group(1)) >= taught
         os.write(term.master, b"x")
-        term.proc.wait(timeout=60)
-        term.read(0.2)
-        assert term.proc.returncode == 0, term.screen.decode(errors="replace")[-2000:]
+        assert term.finish() == 0, term.screen.decode(errors="replace")[-2000:]
     finally:
         term.close()
     screen = term.screen.decode(errors="replace")
@@ -295,6 +304,7 @@ def test_without_a_gamepad_the_gamepad_teacher_says_what_it_needs(tmp_path):
     (["--realtime", "0"], "--realtime 0"),
     (["--robot", "robot7"], "--robot 'robot7'"),
     (["--others", "keyboard", "--option", "robots=2"], "one person teaches one robot"),
+    (["--others", "oracle"], "--others 'oracle': the task has one robot (robot0)"),  # not silently ignored
     (["--teacher", "keyboard:delay=-1"], "delay=-1.0 is out of range"),
     (["--viewer", "open", "--live", "serve"], "no display here"),
 ])
@@ -310,6 +320,16 @@ def test_bad_teach_options_are_one_line_errors(tmp_path, args, words):
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0] and "Traceback" not in proc.stderr, proc.stderr
+
+
+def test_the_help_shows_the_teaching_defaults_of_teach(capsys):
+    from ics_lab.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["teach", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default any: you may step in at any step)" in text and "(default -1: no limit)" in text
+    assert "steps of one teaching (default 1)" in text and "(default 50)" not in text
 
 
 # -- stand-in devices in process --------------------------------------------------------------

@@ -110,6 +110,9 @@ def person_spec(text: str) -> None:
 
 def _teachers_text(names: list[str], person: int, person_text: str, others: str) -> str:
     rest = [n for k, n in enumerate(names) if k != person]
+    if not rest and others.strip() not in ("", "none"):
+        raise ConfigError(f"--others {others!r}: the task has one robot ({names[0]}), the one you teach; leave "
+                          "--others out, or give the task more robots (--option robots=2 where it has that option)")
     parts = teacher_parts(others) if others.strip() else ["none"]
     if len(parts) == 1:
         parts = parts * len(rest)

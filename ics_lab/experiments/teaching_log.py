@@ -14,14 +14,15 @@ then one line per step of the person's robot, in the state its action was chosen
      "action_name": "veer_right", "chosen_by": "teacher", "alarm": null}
 
 ``time`` is wall-clock seconds since the session started, ``mode`` is ``teaching`` (the
-person drove and the step was taught), ``driving`` (the person drove, not taught:
-learning was off, or the trigger or budget said no) or ``autonomous`` (the robot acted
-from its rules); ``readings`` are the raw readings of the observation, every one but
-camera images (a recording, ``--record``, keeps those); ``bits`` the condition bits as
-a string of 0 and 1. Lines ``{"event": "pause", "time": ...}`` mark the person's commands
-(pause, resume, learning off/on, save), and the last line ``{"end": {...}}`` closes a
-session that ended normally. Plain data, never pickle: reading a session someone sent
-you runs no code of theirs.
+person drove and the step was taught), ``driving`` (the person drove with learning off:
+executed, not taught) or ``autonomous`` (the robot acted from its rules: the person let
+go, or a trigger or budget other than teach's own refused the teaching); ``readings``
+are the raw readings of the observation, every one but camera images (a recording,
+``--record``, keeps those); ``bits`` the condition bits as a string of 0 and 1. Lines
+``{"event": "pause", "time": ...}`` mark the person's commands (pause, resume, learning
+off/on, save), and the last line ``{"end": {...}}`` closes a session that ended
+normally. Plain data, never pickle: reading a session someone sent you runs no code of
+theirs.
 
 While the session runs it is written to ``.teaching.jsonl.partial`` beside the final
 name (flushed every problem and every command), and moved into place when the session
