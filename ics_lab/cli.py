@@ -25,6 +25,19 @@ def _image_interval(text: str) -> int:
     return value
 
 
+def _seed_range(text: str) -> tuple[int, int]:
+    """--seeds N (seeds 0..N-1) or A..B (seeds A to B): (first seed, count)."""
+    first, sep, last = text.partition("..")
+    try:
+        a, b = (int(first), int(last)) if sep else (0, int(first) - 1)
+    except ValueError:
+        a, b = -1, -2
+    if a < 0 or b < a:
+        raise ConfigError(f"--seeds {text!r} is invalid: give a number of seeds (5: seeds 0..4) or a range A..B "
+                          "with 0 <= A <= B (10..19)")
+    return a, b - a + 1
+
+
 def _interval(args: argparse.Namespace, recording: bool) -> int:
     """The camera interval of a recording; --image-interval means nothing without --record."""
     if args.image_interval is None:
@@ -236,9 +249,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
         except ValueError:
             raise ConfigError(f"--milestones {args.milestones!r}: give exploit problems as integers, "
                               "e.g. 50,100,200") from None
-    sweep = Sweep(_spec(args, args.task, problems=args.problems), tuple(args.teachers.split(",")), args.seeds,
+    first, count = _seed_range(args.seeds)
+    sweep = Sweep(_spec(args, args.task, problems=args.problems), tuple(args.teachers.split(",")), count,
                   grid=parse_grid(args.task, args.grid), record=args.record,
-                  image_interval=_interval(args, args.record != "none"))
+                  image_interval=_interval(args, args.record != "none"), first_seed=first)
     try:
         text = compare(sweep, Path(args.out), milestones=milestones, workers=args.workers, backend=args.backend,
                        address=args.ray_address, force=args.force, quiet=args.quiet)
@@ -529,7 +543,9 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--teachers", required=True, help="comma-separated teacher specs, e.g. none,oracle,noisy:0.2; "
                    "for a task of several robots, one spec teaches them all, and per-robot teachers are joined "
                    "by + (wall_follower+none)")
-    c.add_argument("--seeds", type=int, default=5, help="runs per teacher and setting: seeds 0..N-1 (default 5)")
+    c.add_argument("--seeds", default="5", metavar="N|A..B",
+                   help="the runs' seeds per teacher and setting: N for seeds 0..N-1 (default 5), or A..B for the "
+                   "seeds A to B (e.g. 10..19: seeds held out from choosing a setting)")
     c.add_argument("--problems", type=int, default=1000, help="explore+exploit problem pairs per run (default 1000)")
     c.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2",
                    help="also vary an option over values; repeatable (a run per combination). NAME is one of "

@@ -325,7 +325,7 @@ def test_progress_line_names_done_running_left(tmp_path):
     (["--teachers", "noisy:0.2:base=none:x=1"], "noisy has no parameter 'x'; it takes rate, base"),
     (["--teachers", ","], "--teachers is empty"),
     (["--teachers", "none,oracle,none"], "--teachers names none more than once"),
-    (["--teachers", "none", "--seeds", "0"], "--seeds 0"),
+    (["--teachers", "none", "--seeds", "0"], "--seeds '0' is invalid"),
     (["--teachers", "none", "--grid", "xcs.N=x"], "--grid xcs.N=x: "),
     (["--teachers", "none", "--grid", "teaching.trigger=sometimes"], "--grid teaching.trigger 'sometimes'"),
     (["--teachers", "none", "--milestones", "0"], "--milestones 0"),
@@ -373,3 +373,33 @@ def test_sweep_json_describes_the_sweep(small_sweep):
         Sweep(RunSpec("woods2"), ("none",), 1, record="some")
     with pytest.raises(UnknownNameError, match="backend"):
         compare(SMALL, out, backend="slurm", quiet=True)
+
+
+def test_held_out_seeds_are_a_range(tmp_path, capsys):
+    """--seeds A..B runs seeds A to B (seeds held out from choosing a setting); a run of a seed
+    is the same run in any sweep; N alone keeps meaning 0..N-1, and sweep.json as before."""
+    from ics_lab.cli import main
+
+    spec = RunSpec("woods2", problems=3)
+    late = Sweep(spec, ("none",), 2, first_seed=3)
+    assert [job.name for job in late.jobs()] == ["none-s3", "none-s4"]
+    assert [job.spec.seed for job in late.jobs()] == [3, 4]
+    assert late.identity()["first_seed"] == 3 and "first_seed" not in Sweep(spec, ("none",), 2).identity()
+    assert Sweep(spec, ("none",), 2, record="first", first_seed=3).jobs()[0].record
+    with pytest.raises(ConfigError, match="first seed"):
+        Sweep(spec, ("none",), 2, first_seed=-1)
+    assert main(["compare", "woods2", "--teachers", "none", "--seeds", "3..4", "--problems", "3", "--quiet",
+                 "--out", str(tmp_path / "late")]) == 0
+    assert main(["compare", "woods2", "--teachers", "none", "--seeds", "5", "--problems", "3", "--quiet",
+                 "--out", str(tmp_path / "all")]) == 0
+    late_rows = pq.read_table(tmp_path / "late" / "results.parquet").to_pylist()
+    all_rows = pq.read_table(tmp_path / "all" / "results.parquet").to_pylist()
+    def rows(table: list[dict]) -> list[str]:  # as text, so that a NaN system error equals itself
+        return [json.dumps({k: v for k, v in r.items() if k != "run_id"}, sort_keys=True) for r in table]
+
+    assert rows(late_rows) == rows([r for r in all_rows if r["seed"] in (3, 4)])
+    capsys.readouterr()
+    for bad in ("4..3", "2..x", "0", "x"):
+        assert main(["compare", "woods2", "--teachers", "none", "--seeds", bad, "--out", str(tmp_path / "bad")]) == 2
+        assert f"--seeds {bad!r} is invalid" in capsys.readouterr().err
+    assert not (tmp_path / "bad").exists()

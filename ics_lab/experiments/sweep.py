@@ -64,8 +64,9 @@ class Sweep:
     teachers: tuple[str, ...]
     seeds: int
     grid: dict[str, list] = field(default_factory=dict)
-    record: str = "none"  # none, first (seed 0 of every teacher and setting) or all
+    record: str = "none"  # none, first (the first seed of every teacher and setting) or all
     image_interval: int = DEFAULT_IMAGE_INTERVAL
+    first_seed: int = 0  # the seeds are first_seed .. first_seed + seeds - 1 (held-out seeds: 10 and more)
 
     def __post_init__(self) -> None:
         named = ["+".join(teacher_parts(t)) for t in self.teachers if t.strip()]  # as RunSpec spells them
@@ -78,6 +79,8 @@ class Sweep:
         self.teachers = tuple(named)
         if not isinstance(self.seeds, int) or self.seeds < 1:
             raise ConfigError(f"--seeds {self.seeds!r} is invalid: use an integer >= 1")
+        if not isinstance(self.first_seed, int) or self.first_seed < 0:
+            raise ConfigError(f"--seeds: the first seed {self.first_seed!r} is invalid: use an integer >= 0")
         if self.record not in RECORD_CHOICES:
             raise ConfigError(f"--record {self.record!r}: use one of {', '.join(RECORD_CHOICES)}")
         if self.image_interval < 0:
@@ -98,10 +101,10 @@ class Sweep:
                 base = apply_option(base, name, value)
             base = replace(base, label=_safe(label.replace(" ", ",")) if label else "")
             for teacher in self.teachers:
-                for seed in range(self.seeds):
+                for seed in range(self.first_seed, self.first_seed + self.seeds):
                     spec = replace(base, teacher=teacher, seed=seed)
                     name = _safe(f"{teacher}{'-' + base.label if base.label else ''}-s{seed}")
-                    record = self.record == "all" or (self.record == "first" and seed == 0)
+                    record = self.record == "all" or (self.record == "first" and seed == self.first_seed)
                     jobs.append(Job(name, spec, label, record, self.image_interval))
         names = [j.name for j in jobs]
         if len(set(names)) < len(names):
@@ -116,9 +119,12 @@ class Sweep:
         base = self.base.to_dict()
         for key in ("teacher", "seed", "label"):
             base.pop(key)
-        return {"format": SWEEP_FORMAT, "task": self.base.task, "teachers": list(self.teachers),
-                "seeds": self.seeds, "grid": self.grid, "base": base, "record": self.record,
-                "image_interval": self.image_interval}
+        identity = {"format": SWEEP_FORMAT, "task": self.base.task, "teachers": list(self.teachers),
+                    "seeds": self.seeds, "grid": self.grid, "base": base, "record": self.record,
+                    "image_interval": self.image_interval}
+        if self.first_seed:  # seeds from 0 are written as before
+            identity["first_seed"] = self.first_seed
+        return identity
 
     def check(self) -> None:
         """Build one run of every teacher and setting: a mistake shows now, not after minutes of runs."""
