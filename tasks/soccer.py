@@ -10,7 +10,10 @@ ball, then pushing it towards the blue goal), a goalkeeper the ``goalkeeper`` te
 or ``learners`` (both sides are task robots, each with its own learner and teacher). Robots
 wear their side's colour (magenta for blue, cyan for yellow;
 ``ics_lab.sensing.soccer_vision.TEAM_RGBA``), which no goal, ball or floor shares.
-Control runs at 10 Hz.
+The robots decide ``control_hz`` times a second (default 5: each action holds the wheels
+for 0.2 s). At 10 Hz one action changes so little that the learners' predictions of the
+actions differed by less than their noise, and taught learners drifted off their
+teacher's moves (README, soccer).
 
 - Robots: ``Robot(f"{side}_{role}", ...)``, blue first; roles ``player`` (team_size 1) or
   ``striker`` and ``goalkeeper`` (team_size 2). Summaries pool robots by role (and side, when both sides learn).
@@ -31,12 +34,12 @@ Control runs at 10 Hz.
     the robot came nearer the ball (cooperative: the side's nearest robot, paid to all of it;
     competitive: each robot its own) and ``PROGRESS`` = 500 per metre the ball came nearer
     the opponents' goal (cooperative: to the whole side; competitive: only to the side's
-    last toucher of the ball). At full speed (0.12 m/s) that is about 2.5 and 6 a step.
+    last toucher of the ball). At full speed (0.12 m/s) that is about 5 and 12 a step at 5 Hz.
 - Kick-off: after a goal, or when the ball has moved less than ``STUCK_DISTANCE`` (2 cm) for
-  ``STUCK_STEPS`` (100 steps, 10 s), every robot goes back to a start pose of its side (a
+  ``STUCK_SECONDS`` (10 s), every robot goes back to a start pose of its side (a
   goalkeeper to the one in front of its goal, others drawn from the rest with the task's
   rng) and the ball to the centre spot. Goals do not end a problem: an episode is one
-  problem, cut after ``episode_steps`` (discount 1).
+  problem, cut after ``episode_steps`` (default 150: 30 s at 5 Hz; discount 1).
 - Metrics per robot and episode: ``goal_difference`` (goals_for - goals_against),
   ``goals_for`` and ``goals_against`` (its side's), ``touches`` (its contacts with the ball:
   the body within 5 mm of it, counted when they begin), ``possession`` (fraction of steps
@@ -72,7 +75,7 @@ ACTIONS = {  # name: (left, right) wheel speed
 GOAL_REWARD = 1000.0
 APPROACH = 200.0  # per metre nearer the ball
 PROGRESS = 500.0  # per metre the ball comes nearer the opponents' goal
-STUCK_STEPS, STUCK_DISTANCE = 100, 0.02
+STUCK_SECONDS, STUCK_DISTANCE = 10.0, 0.02
 TOUCH = 0.005  # m between the body and the ball: a touch
 POSSESSION = 0.05  # m between the body and the ball: near enough to have it
 CAMERA = (64, 48)
@@ -98,7 +101,8 @@ class Soccer(Task):
                              "is paid for its own part)", choices=REWARDS),
         "shaping": OptionSpec(bool, True, "small per-step rewards for approaching the ball and moving it "
                               "towards the opponents' goal"),
-        "episode_steps": OptionSpec(int, 300, "control steps per episode (10 Hz)"),
+        "episode_steps": OptionSpec(int, 150, "control steps per episode (at control_hz: 150 at 5 Hz is 30 s)"),
+        "control_hz": OptionSpec(float, 5.0, "decisions per second: each action holds the wheels for 1/control_hz s"),
         "encoder": OptionSpec(str, "camera+ir", "camera+ir (camera bits and IR levels) or camera", choices=ENCODERS),
         "noise": OptionSpec(float, 0.05, "wheel speed noise, as a fraction of the command"),
         "opponent_speed": OptionSpec(float, 0.5, "the scripted opponents' wheel speeds, as a fraction of the "
@@ -117,8 +121,9 @@ class Soccer(Task):
     has_camera = True
 
     def __init__(self, rng: np.random.Generator, team_size: int = 1, opponents: str = "scripted",
-                 reward: str = "cooperative", shaping: bool = True, episode_steps: int = 300,
-                 encoder: str = "camera+ir", noise: float = 0.05, opponent_speed: float = 0.5) -> None:
+                 reward: str = "cooperative", shaping: bool = True, episode_steps: int = 150,
+                 encoder: str = "camera+ir", noise: float = 0.05, opponent_speed: float = 0.5,
+                 control_hz: float = 5.0) -> None:
         if team_size not in ROLES or isinstance(team_size, bool):
             raise ConfigError(f"team_size={team_size!r} is invalid: use 1 (1 vs 1) or 2 (2 vs 2)")
         for key, value, allowed in (("opponents", opponents, OPPONENTS), ("reward", reward, REWARDS),
@@ -129,6 +134,8 @@ class Soccer(Task):
             raise ConfigError(f"episode_steps={episode_steps!r} is invalid: use an integer >= 1")
         if not 0.0 <= noise < 1.0:
             raise ConfigError(f"noise={noise} is invalid: use a fraction in [0, 1)")
+        if not 1.0 <= control_hz <= 50.0:
+            raise ConfigError(f"control_hz={control_hz} is invalid: use 1 to 50 decisions per second")
         if not 0.0 < opponent_speed <= 1.0:
             raise ConfigError(f"opponent_speed={opponent_speed} is invalid: use a fraction in (0, 1]")
         self.rng = rng
@@ -146,8 +153,9 @@ class Soccer(Task):
             self.players += [("yellow", role) for role in roles]
         n_learners = len(self.players) if opponents == "learners" else team_size
         self.sim = World("pitch", len(self.players), camera=CAMERA,
-                         robot_rgba=[TEAM_RGBA[side] for side, _ in self.players], mouth=True)
+                         robot_rgba=[TEAM_RGBA[side] for side, _ in self.players], mouth=True, control_hz=control_hz)
         self.control_dt = self.sim.control_dt
+        self._stuck_steps = max(1, round(STUCK_SECONDS / self.control_dt))
         self.goal_lines = {}
         for goal in self.sim.goals:  # the middle of each goal line
             self.goal_lines[goal.side] = (goal.x - math.cos(goal.yaw) * goal.half_depth,
@@ -292,7 +300,7 @@ class Soccer(Task):
             self._stuck_anchor, self._stuck = ball, 0
         else:
             self._stuck += 1
-        if conceded is not None or self._stuck >= STUCK_STEPS:
+        if conceded is not None or self._stuck >= self._stuck_steps:
             self.kickoff()
             self.kickoffs += 1
         return self._observe(), rewards, LIMIT if self.steps >= self.max_steps else None

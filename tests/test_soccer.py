@@ -191,8 +191,10 @@ def _at_start_poses(task: Soccer) -> None:
     assert task.sim.ball_velocity() == (0.0, 0.0)
 
 
-def test_kick_off_after_a_goal_and_after_a_stuck_ball():
-    task = four(shaping=False, noise=0.0)
+@pytest.mark.parametrize("control_hz", [5.0, 10.0])
+def test_kick_off_after_a_goal_and_after_a_stuck_ball(control_hz):
+    task = four(shaping=False, noise=0.0, control_hz=control_hz)
+    assert task.control_dt == pytest.approx(1.0 / control_hz)
     _push_into(task, 0, GOAL_LINE, more=0)
     assert task.kickoffs == 1
     _at_start_poses(task)
@@ -206,7 +208,8 @@ def test_kick_off_after_a_goal_and_after_a_stuck_ball():
         task.step((SPIN_LEFT,) * 4)
         steps += 1
         assert steps <= 200, "no kick-off for a stuck ball"
-    assert steps == 101  # the first step finds the ball 0.28 m from the last kick-off's spot; then 100 still steps
+    # the first step finds the ball 0.28 m from the last kick-off's spot; then 10 s of still steps
+    assert steps == 1 + round(10.0 * control_hz)
     _at_start_poses(task)
     task.close()
 
@@ -310,7 +313,7 @@ def test_shaping_pays_the_approach_to_the_ball():
 def test_bad_options_name_the_option():
     for options, name in (({"team_size": 3}, "team_size"), ({"opponents": "robots"}, "opponents"),
                           ({"reward": "greedy"}, "reward"), ({"episode_steps": 0}, "episode_steps"),
-                          ({"opponent_speed": 0.0}, "opponent_speed")):
+                          ({"opponent_speed": 0.0}, "opponent_speed"), ({"control_hz": 0.5}, "control_hz")):
         with pytest.raises(ConfigError, match=name):
             Soccer(np.random.default_rng(0), **options)
 
@@ -323,18 +326,47 @@ def _advice(task: Soccer, teacher: str, robot: int) -> int:
     return built.advise(View(robot, np.zeros(1, np.uint8), {}, task.world(robot), 0))
 
 
-def test_the_striker_behind_the_ball_drives_at_it_and_goes_round_it_from_in_front():
+def test_the_striker_seeing_the_pitch_drives_at_the_ball_from_behind_and_goes_round_it_from_in_front():
     task = four()
     task.reset()
     task.sim.reset([(0.0, 0.0, 0.0)] + AWAY)
     task.sim.place_ball(0.15, 0.0)  # between the striker and the yellow goal
-    assert _advice(task, "striker", 0) == FORWARD
+    assert _advice(task, "striker:sees=world", 0) == FORWARD
     task.sim.reset([(0.3, 0.0, math.pi)] + AWAY)  # in front of the ball, facing it: do not push it back
     task.sim.place_ball(0.15, 0.0)
-    assert _advice(task, "striker", 0) != FORWARD
+    assert _advice(task, "striker:sees=world", 0) != FORWARD
     task.sim.reset([(0.0, 0.0, math.pi / 2)] + AWAY)  # behind, facing away from it: turn
     task.sim.place_ball(0.15, 0.0)
-    assert _advice(task, "striker", 0) in (SPIN_LEFT, SPIN_RIGHT)
+    assert _advice(task, "striker:sees=world", 0) in (SPIN_LEFT, SPIN_RIGHT)
+    task.close()
+
+
+def test_the_striker_seeing_its_bits_goes_for_the_ball_and_pushes_it_to_the_goal_in_view():
+    task = four()
+    teacher = parse_teacher("striker").build(task, np.random.default_rng(0), robot=0)
+    assert teacher.sees == "sensors" and parse_teacher("striker:sees=world").build(task, None).sees == "world"
+    names = task.robots[0].bit_names
+
+    def advice(**on) -> int:
+        bits = np.array([int(on.get(n.replace(".", "_"), 0)) for n in names], dtype=np.uint8)
+        return teacher.advise(View(0, bits, {}, None, 0))
+
+    assert advice() == SPIN_LEFT  # no ball in view: look for it
+    assert advice(ball_seen=1, ball_left=1) == VEER_LEFT and advice(ball_seen=1, ball_right=1) == VEER_RIGHT
+    assert advice(ball_seen=1, ball_left=1, ball_near=1) == SPIN_LEFT
+    assert advice(ball_seen=1, ball_right=1, ball_near=1) == SPIN_RIGHT
+    assert advice(ball_seen=1, ball_centre=1) == FORWARD
+    assert advice(ball_held=1) == FORWARD  # no goal in view: push on
+    assert advice(ball_held=1, opp_goal_seen=1, opp_goal_left=1) == VEER_LEFT
+    assert advice(ball_held=1, opp_goal_seen=1, opp_goal_right=1) == VEER_RIGHT
+    assert advice(ball_held=1, opp_goal_seen=1, opp_goal_left=1, opp_goal_centre=1) == FORWARD
+    # from rendered bits: the ball ahead, then touching the front with the yellow goal ahead
+    task.reset()
+    task.sim.reset([(0.0, 0.0, 0.0)] + AWAY)
+    for ball_x in (0.15, 0.035 + task.sim.ball_radius + 0.003):
+        task.sim.place_ball(ball_x, 0.0)
+        bits = task.encoders[0].encode(task.sim.ir(0), task.sim.render(0), task.sim.mouth(0))
+        assert teacher.advise(View(0, bits, {}, None, 0)) == FORWARD
     task.close()
 
 
@@ -372,3 +404,26 @@ def test_the_soccer_teachers_refuse_other_tasks():
         with pytest.raises(ConfigError, match="soccer"):
             parse_teacher(name).build(wall, np.random.default_rng(0))
     wall.close()
+
+
+@pytest.mark.slow
+def test_a_taught_team_scores_more_than_an_untaught_one_against_the_scripted_side(tmp_path):
+    """The striker (seeing its robot's bits) teaches for 1000 steps of the first explore
+    episodes; over exploit episodes 1-20, seeds 20-25 (used for nothing else), the taught
+    learners score goals and the untaught ones nearly never, and end the episodes with a
+    better goal difference: the 95% bootstrap intervals over seeds do not overlap.
+    (README, soccer: the same on seeds 10-19 over 40 episodes.)"""
+    import pyarrow.csv as pacsv
+
+    from ics_lab.experiments.compare import compare
+    from ics_lab.experiments.sweep import Sweep
+
+    base = RunSpec("soccer", problems=20, task_options={"opponents": "scripted"}, teachings=100, steps_per_teaching=10)
+    compare(Sweep(base, ("none", "striker"), 6, first_seed=20), tmp_path, milestones=[20], workers=2, quiet=True)
+    rows = pacsv.read_csv(tmp_path / "summary.csv").to_pylist()
+    at = {(r["teacher"], r["metric"]): r for r in rows if r["problem"] == 20}
+    for metric in ("goals_for", "goal_difference"):
+        taught, untaught = at[("striker", metric)], at[("none", metric)]
+        assert taught["runs"] == untaught["runs"] == 6
+        assert taught["ci_low"] > untaught["ci_high"], (metric, taught, untaught)
+    assert at[("striker", "goals_for")]["taught_steps"] == 1000 and at[("none", "goals_for")]["taught_steps"] == 0
