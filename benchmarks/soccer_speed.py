@@ -16,7 +16,7 @@ cost). Its simulated time is steps times the environment's own control timestep.
 observations include camera images by default, the output says so; they are measured
 as they come.
 
-    python benchmarks/soccer_speed.py [--pairs 3] [--seed 0] [--skip-dm-control]
+    python benchmarks/soccer_speed.py [--pairs 3] [--seed 0] [--control-hz HZ] [--skip-dm-control]
 """
 
 from __future__ import annotations
@@ -37,12 +37,17 @@ TEACHERS = {"untaught": "none",
             "taught": "blue_striker=striker+blue_goalkeeper=goalkeeper+yellow_striker=striker+yellow_goalkeeper=goalkeeper"}
 
 
-def measure(teacher: str, pairs: int, seed: int) -> tuple[float, float, int]:
-    """Simulated seconds, wall seconds and teachings given of ``pairs`` explore+exploit pairs."""
+def measure(teacher: str, pairs: int, seed: int, control_hz: float | None = None) -> tuple[float, float, int, float]:
+    """Simulated seconds, wall seconds, teachings given and decisions per second of ``pairs``
+    explore+exploit pairs (at the task's default decision rate, or ``control_hz`` with
+    episodes of the same 30 s)."""
     from ics_lab.experiments.driver import Driver
     from ics_lab.experiments.run import RunSpec, build
 
-    spec = RunSpec("soccer", teacher, seed=seed, problems=pairs, task_options=dict(OPTIONS))
+    options = dict(OPTIONS)
+    if control_hz is not None:
+        options.update(control_hz=control_hz, episode_steps=round(30 * control_hz))
+    spec = RunSpec("soccer", teacher, seed=seed, problems=pairs, task_options=options)
     task, sessions, _ = build(spec)
     try:
         with Driver(task, sessions) as driver:
@@ -52,7 +57,7 @@ def measure(teacher: str, pairs: int, seed: int) -> tuple[float, float, int]:
                 for explore in (True, False):
                     steps += driver.run_problem(explore, problem).steps
             wall = time.perf_counter() - start
-        return steps * task.control_dt, wall, sum(s.teachings for s in sessions)
+        return steps * task.control_dt, wall, sum(s.teachings for s in sessions), 1.0 / task.control_dt
     finally:
         task.close()
 
@@ -106,15 +111,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--pairs", type=int, default=3, help="explore+exploit episode pairs (default 3)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the runs and of dm_control's actions (default 0)")
     parser.add_argument("--skip-dm-control", action="store_true", help="measure only the soccer task")
+    parser.add_argument("--control-hz", type=float, default=None,
+                        help="the robots' decisions per second (default: the task's, 5), episodes of 30 s")
     args = parser.parse_args(argv)
     if args.pairs < 1:
         parser.error("--pairs: give at least 1")
     factors = {}
     simulated = 0.0
     for label, teacher in TEACHERS.items():
-        simulated, wall, teachings = measure(teacher, args.pairs, args.seed)
+        simulated, wall, teachings, hz = measure(teacher, args.pairs, args.seed, args.control_hz)
         factors[label] = simulated / wall
-        what = "4 learners, 4 cameras" + (f", {teachings} teachings" if teacher != "none" else ", no teachers")
+        what = f"4 learners, 4 cameras, {hz:g} Hz" + (f", {teachings} teachings" if teacher != "none" else ", no teachers")
         print(f"{'soccer:' + label:20s} {simulated:7.1f} s simulated in {wall:6.2f} s: real-time factor "
               f"{factors[label]:6.1f}x (target >= {TARGET}x; 2 vs 2, {what})", flush=True)
     if args.skip_dm_control:

@@ -12,7 +12,7 @@ wear their side's colour (magenta for blue, cyan for yellow;
 ``ics_lab.sensing.soccer_vision.TEAM_RGBA``), which no goal, ball or floor shares.
 The robots decide ``control_hz`` times a second (default 5: each action holds the wheels
 for 0.2 s). At 10 Hz one action changes so little that the learners' predictions of the
-actions differed by less than their noise, and taught learners drifted off their
+actions lay close together, within their noise, and taught learners drifted off their
 teacher's moves (README, soccer).
 
 - Robots: ``Robot(f"{side}_{role}", ...)``, blue first; roles ``player`` (team_size 1) or
