@@ -19,7 +19,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -37,7 +37,7 @@ from ics_lab.ics.session import Session
 from ics_lab.ics.triggers import TRIGGERS, PaperTiming, TeachingBudget, make_trigger
 from ics_lab.options import OptionSpec, convert, split_pair
 from ics_lab.plugins import load_task, parse_teacher, parse_teachers, teacher_parts
-from ics_lab.task import Task
+from ics_lab.task import Robot, Task
 from ics_lab.xcs import XCS, RandomCovering, XCSConfig
 
 COVERINGS = {cls.name: cls for cls in (RandomCovering, SimilarityCovering)}
@@ -383,44 +383,61 @@ BASE_COLUMNS = ("run_id", "task", "teacher", "seed", "robot", "robot_teacher", "
                 "rules_incremented", "goal")
 
 
+def table_columns(robots: Sequence[Robot]) -> dict[str, list]:
+    """The empty columns of a run's tidy table: BASE_COLUMNS, with ``team`` and ``role`` after
+    ``robot`` where the task's robots declare them (the task's metrics follow, added by
+    ``append_rows``)."""
+    names = list(BASE_COLUMNS)
+    names[5:5] = [g for g in ("team", "role") if any(getattr(r, g) for r in robots)]
+    return {name: [] for name in names}
+
+
+def append_rows(columns: dict[str, list], metric_names: list[str], spec: RunSpec, task: Task,
+                sessions: Sequence[Session], teachers: Sequence[str], problem: int, mode: str, stats: Sequence,
+                goal: bool) -> tuple[list[str], list[dict[str, float]]]:
+    """Append one row per robot for a problem just ended (``stats``: each robot's
+    ProblemStats) to ``columns`` (made by ``table_columns``). The task's metric columns are
+    added at the first call; returns their names and each robot's metrics."""
+    found = []
+    for i, (robot, session, teacher, st) in enumerate(zip(task.robots, sessions, teachers, stats)):
+        pop = session.xcs.pop
+        row = {"run_id": spec.run_id, "task": spec.task, "teacher": spec.teacher, "seed": spec.seed,
+               "robot": robot.name, "team": robot.team, "role": robot.role,
+               "robot_teacher": teacher, "problem": problem, "mode": mode,
+               "steps": st.steps, "reward": st.reward, "system_error": st.system_error,
+               "macro_size": pop.macro_size, "micro_size": pop.micro_size, "teachings": session.teachings,
+               "taught_steps": session.taught_steps, "rules_inserted": st.rules_inserted,
+               "rules_incremented": st.rules_incremented, "goal": goal}
+        metrics = task.problem_metrics(i)
+        if not metric_names:
+            metric_names = list(metrics)
+            for name in metric_names:
+                columns[name] = []
+        for name, column in columns.items():
+            column.append(row[name] if name in row else metrics.get(name, float("nan")))
+        found.append(metrics)
+    return metric_names, found
+
+
 def _protocol(spec: RunSpec, task: Task, sessions: list[Session], teachers: list[str], driver: Driver,
               progress: Callable[[int], None] | None) -> dict[str, list]:
     """The explore/exploit problem pairs of a run: the tidy table's columns, one row per
     problem per robot."""
-    names = list(BASE_COLUMNS)
-    robots = task.robots
-    groups = [g for g in ("team", "role") if any(getattr(r, g) for r in robots)]  # as the task declares
-    names[5:5] = groups
-    columns: dict[str, list] = {name: [] for name in names}
+    columns = table_columns(task.robots)
     metric_names: list[str] = []
     recorder = driver.recorder
     for problem in range(1, spec.problems + 1):
         for mode in ("explore", "exploit"):
             outcome = driver.run_problem(explore=(mode == "explore"), problem=problem)
-            figures = {}
-            for i, (robot, session, teacher, stats) in enumerate(zip(robots, sessions, teachers, outcome.stats)):
-                pop = session.xcs.pop
-                row = {"run_id": spec.run_id, "task": spec.task, "teacher": spec.teacher, "seed": spec.seed,
-                       "robot": robot.name, "team": robot.team, "role": robot.role,
-                       "robot_teacher": teacher, "problem": problem, "mode": mode,
-                       "steps": stats.steps, "reward": stats.reward, "system_error": stats.system_error,
-                       "macro_size": pop.macro_size, "micro_size": pop.micro_size, "teachings": session.teachings,
-                       "taught_steps": session.taught_steps, "rules_inserted": stats.rules_inserted,
-                       "rules_incremented": stats.rules_incremented, "goal": outcome.goal}
-                for name in names:
-                    columns[name].append(row[name])
-                metrics = task.problem_metrics(i)
-                if not metric_names:
-                    metric_names = list(metrics)
-                    for name in metric_names:
-                        columns[name] = []
-                for name in metric_names:
-                    columns[name].append(metrics.get(name, float("nan")))
-                if recorder.active:
+            metric_names, metrics = append_rows(columns, metric_names, spec, task, sessions, teachers, problem, mode,
+                                                outcome.stats, outcome.goal)
+            if recorder.active:
+                figures = {}
+                for robot, session, stats, found in zip(task.robots, sessions, outcome.stats, metrics):
+                    pop = session.xcs.pop
                     figures[robot.name] = {"steps": stats.steps, "reward": stats.reward,
                                            "system_error": stats.system_error, "macro_size": pop.macro_size,
-                                           "micro_size": pop.micro_size, "teachings": session.teachings, **metrics}
-            if recorder.active:
+                                           "micro_size": pop.micro_size, "teachings": session.teachings, **found}
                 recorder.end_problem(problem, mode, figures)
         if progress is not None:
             progress(problem)

@@ -37,7 +37,7 @@ import numpy as np
 from ics_lab.errors import ConfigError, SetupError
 from ics_lab.experiments.driver import Driver, Pacer
 from ics_lab.experiments.folders import claim_run_folder
-from ics_lab.experiments.run import BASE_COLUMNS, RunResult, RunSpec, build, population_files, save_run
+from ics_lab.experiments.run import RunResult, RunSpec, append_rows, build, population_files, save_run, table_columns
 from ics_lab.experiments.teaching_log import FILE, TeachingLog
 from ics_lab.files import FolderLock
 from ics_lab.ics.interactive import InteractiveSession
@@ -324,7 +324,7 @@ def _session(spec: RunSpec, task: Any, sessions: list, teacher_texts: list[str],
                 pacer.pause()  # a new schedule: the next step is due one step from now
 
     driver.on_step = on_step
-    rows: dict[str, list] = {name: [] for name in BASE_COLUMNS}
+    rows = table_columns(task.robots)
     metric_names: list[str] = []
     reason = "episodes done"
     began = time.perf_counter()
@@ -335,8 +335,8 @@ def _session(spec: RunSpec, task: Any, sessions: list, teacher_texts: list[str],
             while settings.episodes == 0 or state["problem"] < settings.episodes:
                 state["problem"] += 1
                 outcome = driver.run_problem(explore=True, problem=state["problem"])
-                metric_names = _rows(rows, metric_names, spec, task, sessions, teacher_texts, state["problem"],
-                                     outcome.stats)
+                metric_names = append_rows(rows, metric_names, spec, task, sessions, teacher_texts, state["problem"],
+                                           "teach", outcome.stats, outcome.goal)[0]
                 if recorder is not None:
                     recorder.end_problem(state["problem"], "explore", _figures(rows, task))
                 log.flush()
@@ -344,7 +344,8 @@ def _session(spec: RunSpec, task: Any, sessions: list, teacher_texts: list[str],
             reason = "quit" if isinstance(exc, Quit) else "interrupted (Ctrl-C)"
             if driver.clock.step and (not rows["problem"] or rows["problem"][-1] != state["problem"]):
                 stats = [c.end_problem(False, None) for c in sessions]  # the episode cut short
-                metric_names = _rows(rows, metric_names, spec, task, sessions, teacher_texts, state["problem"], stats)
+                metric_names = append_rows(rows, metric_names, spec, task, sessions, teacher_texts, state["problem"],
+                                           "teach", stats, False)[0]
         status.say(f"session ended ({reason}): {log.steps} steps, {log.taught} taught")
     except BaseException as exc:
         log.close(f"error: {type(exc).__name__}: {exc}")
@@ -364,29 +365,6 @@ def _session(spec: RunSpec, task: Any, sessions: list, teacher_texts: list[str],
             learner.save(out / name)
     return TeachResult(out, session_file, len(set(rows["problem"])), log.steps, log.taught, reason,
                        result.learners, result.robots, files)
-
-
-def _rows(rows: dict[str, list], metric_names: list[str], spec: RunSpec, task: Any, sessions: list,
-          teacher_texts: list[str], problem: int, stats: list) -> list[str]:
-    """One row per robot of the episode just ended, as ``ics-lab run``'s table has them (mode "teach")."""
-    for i, (robot, session, teacher, st) in enumerate(zip(task.robots, sessions, teacher_texts, stats)):
-        pop = session.xcs.pop
-        row = {"run_id": spec.run_id, "task": spec.task, "teacher": spec.teacher, "seed": spec.seed,
-               "robot": robot.name, "robot_teacher": teacher, "problem": problem, "mode": "teach",
-               "steps": st.steps, "reward": st.reward, "system_error": st.system_error,
-               "macro_size": pop.macro_size, "micro_size": pop.micro_size, "teachings": session.teachings,
-               "taught_steps": session.taught_steps, "rules_inserted": st.rules_inserted,
-               "rules_incremented": st.rules_incremented, "goal": False}
-        for name in BASE_COLUMNS:
-            rows[name].append(row[name])
-        metrics = task.problem_metrics(i)
-        if not metric_names:
-            metric_names = list(metrics)
-            for name in metric_names:
-                rows[name] = []
-        for name in metric_names:
-            rows[name].append(metrics.get(name, float("nan")))
-    return metric_names
 
 
 def _figures(rows: dict[str, list], task: Any) -> dict[str, dict[str, float]]:

@@ -102,3 +102,20 @@ def agreement_with_actions(xcs: XCS, states: Sequence[np.ndarray], actions: Sequ
         raise InputError(f"give one action per sampled state ({len(states)} states, {len(actions)} actions)")
     probabilities, _ = choice_probabilities(xcs, states)
     return float(probabilities[np.arange(len(states)), np.asarray(actions, dtype=np.int64)].mean())
+
+
+def distinct_states(states: Sequence[np.ndarray]) -> tuple[list[np.ndarray], list[int]]:
+    """The distinct states in order of first appearance, and how often each occurs."""
+    index: dict[bytes, int] = {}
+    kept: list[np.ndarray] = []
+    counts: list[int] = []
+    for s in states:
+        arr = np.asarray(s, dtype=np.uint8)
+        key = arr.tobytes()
+        if key in index:
+            counts[index[key]] += 1
+        else:
+            index[key] = len(kept)
+            kept.append(arr)
+            counts.append(1)
+    return kept, counts

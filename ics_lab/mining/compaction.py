@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ics_lab.errors import InputError
-from ics_lab.mining.agreement import greedy_actions
+from ics_lab.mining.agreement import distinct_states, greedy_actions
 from ics_lab.mining.rules import NamedRule, RuleTable
 from ics_lab.xcs import XCS
 
@@ -63,17 +63,7 @@ class _States:
                  weights: Sequence[float] | None = None) -> None:
         if not len(states):
             raise InputError("compaction needs at least one state to judge rule sets on")
-        distinct: dict[bytes, int] = {}
-        rows, counts = [], []
-        for s in states:
-            arr = np.asarray(s, dtype=np.uint8)
-            key = arr.tobytes()
-            if key in distinct:
-                counts[distinct[key]] += 1
-            else:
-                distinct[key] = len(rows)
-                rows.append(arr)
-                counts.append(1)
+        rows, counts = distinct_states(states)
         self.states = np.stack(rows)  # (S, L)
         self.weights = np.asarray(counts, dtype=float) if weights is None else np.asarray(weights, dtype=float)
         self.n_actions = n_actions

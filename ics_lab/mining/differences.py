@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ics_lab.errors import InputError
-from ics_lab.mining.agreement import greedy_actions
+from ics_lab.mining.agreement import distinct_states, greedy_actions
 from ics_lab.xcs import XCS
 from ics_lab.xcs.population import condition_to_text
 
@@ -361,23 +361,6 @@ def _n_bits(learners: Sequence[XCS]) -> int:
     return sizes.pop()
 
 
-def _distinct(states: Sequence[np.ndarray]) -> tuple[list[np.ndarray], list[int]]:
-    """The distinct states in order of first appearance, and how often each occurs."""
-    index: dict[bytes, int] = {}
-    kept: list[np.ndarray] = []
-    counts: list[int] = []
-    for s in states:
-        arr = np.asarray(s, dtype=np.uint8)
-        key = arr.tobytes()
-        if key in index:
-            counts[index[key]] += 1
-        else:
-            index[key] = len(kept)
-            kept.append(arr)
-            counts.append(1)
-    return kept, counts
-
-
 def _telling_bits(every: np.ndarray, block: np.ndarray, shared: np.ndarray) -> list[int]:
     """Of the bits ``shared`` by the group's states ``block``, the few that tell it apart from the
     other states in ``every``: each shared 1-bit, then shared 0-bits one at a time, the one that
@@ -422,7 +405,7 @@ def state_differences(learners: Sequence[XCS], states: Sequence[np.ndarray], bit
                       ) -> tuple[list[StateDifference], tuple[int, int, int, int]]:
     """States answered differently, grouped and ranked (module docstring), and (distinct states,
     visits, distinct differing states, their visits)."""
-    distinct, counts = _distinct(states)
+    distinct, counts = distinct_states(states)
     groups: dict[tuple, list[tuple[np.ndarray, int, list[float]]]] = {}
     differing = differing_visits = 0
     for bits, count in zip(distinct, counts):
