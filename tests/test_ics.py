@@ -9,7 +9,7 @@ from ics_lab.errors import ConfigError, UnknownNameError
 from ics_lab.ics.covering import SimilarityCovering
 from ics_lab.ics.rgc import RuleGeneration
 from ics_lab.ics.session import Session
-from ics_lab.ics.triggers import AnyStep, Covering, PaperTiming, TeachingBudget, make_trigger
+from ics_lab.ics.triggers import TRIGGERS, AnyStep, Covering, Empty, PaperEmpty, PaperTiming, TeachingBudget, make_trigger
 from ics_lab.plugins import load_task, parse_teacher
 from ics_lab.teacher import Teacher, View
 from ics_lab.xcs import XCS, XCSConfig
@@ -70,6 +70,100 @@ def test_paper_timing():
     assert not Covering().should_teach(xcs, BITS) and AnyStep().should_teach(xcs, BITS)
     with pytest.raises(UnknownNameError, match="did you mean"):
         make_trigger("papr")
+
+
+OTHER = np.array([0, 1, 0, 0], dtype=np.uint8)
+
+
+def add_rule(xcs: XCS, condition: str, action: int, error: float = 0.0, experience: int = 0) -> int:
+    """A hand-made rule: condition over 0, 1, # (character i: input bit i)."""
+    care = int("".join("0" if c == "#" else "1" for c in reversed(condition)), 2)
+    value = int("".join("1" if c == "1" else "0" for c in reversed(condition)), 2)
+    return xcs.pop.add(care, value, action, prediction=10.0, error=error, fitness=0.1, time_stamp=0,
+                       experience=experience)
+
+
+def fires(xcs: XCS) -> dict[str, bool]:
+    return {name: cls().should_teach(xcs, BITS) for name, cls in TRIGGERS.items()}
+
+
+def test_the_two_readings_of_covering_would_occur():
+    xcs = learner(epsilon_0=10.0)  # 3 actions: theta_mna is 3
+    xcs.encode(BITS)
+    assert fires(xcs) == dict.fromkeys(TRIGGERS, True)  # no rule at all: every trigger fires
+    add_rule(xcs, "0100", 0)  # a rule for another input does not apply here
+    assert Empty().should_teach(xcs, BITS) and not Empty().should_teach(xcs, OTHER)
+    slot = add_rule(xcs, "1#11", 1)  # one applicable rule, one action of 3: only XCS's reading holds
+    assert xcs.pop.condition_text(slot) == "1#11"
+    assert not Empty().should_teach(xcs, BITS) and Covering().should_teach(xcs, BITS)
+    add_rule(xcs, "####", 0)
+    add_rule(xcs, "1##1", 0)  # three rules, two distinct actions: still fewer than theta_mna
+    assert not Empty().should_teach(xcs, BITS) and Covering().should_teach(xcs, BITS)
+    add_rule(xcs, "10##", 2)  # 3 distinct actions: neither reading holds
+    assert not Empty().should_teach(xcs, BITS) and not Covering().should_teach(xcs, BITS)
+    assert Empty().should_teach(xcs, np.array([0, 0, 1, 0], dtype=np.uint8)) is False  # "####" applies
+
+
+def test_covering_reading_follows_theta_mna():
+    xcs = learner(theta_mna=2)
+    xcs.encode(BITS)
+    add_rule(xcs, "1011", 1)
+    assert Covering().should_teach(xcs, BITS)  # 1 action < theta_mna = 2
+    add_rule(xcs, "1###", 2)
+    assert not Covering().should_teach(xcs, BITS)
+    one = learner(theta_mna=1)  # with theta_mna = 1 the two readings agree
+    one.encode(BITS)
+    assert Covering().should_teach(one, BITS) and Empty().should_teach(one, BITS)
+    add_rule(one, "1011", 1)
+    assert not Covering().should_teach(one, BITS) and not Empty().should_teach(one, BITS)
+
+
+def test_paper_empty_decides_by_accuracy_wherever_a_rule_applies():
+    xcs = learner(epsilon_0=10.0)
+    xcs.encode(BITS)
+    assert PaperEmpty().should_teach(xcs, BITS)  # empty match set: no accurate rule
+    slot = add_rule(xcs, "1011", 1, error=0.0, experience=0)
+    assert PaperEmpty().should_teach(xcs, BITS)  # accurate-looking but never updated
+    xcs.pop.experience[slot] = 1
+    # One accurate, updated rule: the paper's trigger in the paper's reading stops; `paper`
+    # (XCS's reading) still teaches, since 1 action of 3 means covering would occur.
+    assert not PaperEmpty().should_teach(xcs, BITS) and PaperTiming().should_teach(xcs, BITS)
+    xcs.pop.error[slot] = 10.0  # error not below epsilon_0: inaccurate
+    assert PaperEmpty().should_teach(xcs, BITS)
+    xcs.pop.error[slot] = 9.5
+    add_rule(xcs, "####", 0, error=500.0, experience=20)  # one accurate rule is enough
+    assert not PaperEmpty().should_teach(xcs, BITS)
+    assert PaperEmpty(min_experience=2).should_teach(xcs, BITS)  # the accurate one has 1 update
+
+
+def woods2_runs(trigger: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """A Woods2 run's exploit steps and teachings started in each explore problem."""
+    from ics_lab.experiments.run import RunSpec, run
+
+    columns = run(RunSpec("woods2", "oracle", seed=seed, problems=120, trigger=trigger)).columns
+    mode = np.array(columns["mode"])
+    taught = np.array(columns["teachings"])[mode == "explore"]
+    return np.array(columns["steps"])[mode == "exploit"], np.diff(taught, prepend=0)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_triggers_on_woods2_differ_where_they_should(seed):
+    any_steps, any_teachings = woods2_runs("any", seed)
+    # `any` teaches the first 50 explore problems, one teaching each (a taught problem is
+    # shorter than a teaching of 3 steps); XCS's reading of covering holds all that time.
+    assert any_teachings[:50].tolist() == [1] * 50 and any_teachings[50:].sum() == 0
+    for trigger in ("paper", "covering"):
+        steps, teachings = woods2_runs(trigger, seed)
+        assert teachings.tolist() == any_teachings.tolist()
+    # The paper's reading: once rules cover the world (autonomous steps cover with #), no
+    # match set is empty, and the budget is not spent.
+    empty_steps, empty_teachings = woods2_runs("empty", seed)
+    assert 0 < empty_teachings.sum() < 50 and not np.array_equal(empty_steps, any_steps)
+    # With accuracy deciding, states with an accurate rule are not taught: the 50 teachings
+    # spread over more problems, some of which go untaught.
+    paper_steps, paper_teachings = woods2_runs("paper_empty", seed)
+    assert paper_teachings.sum() == 50 and (paper_teachings[:50] == 0).any()
+    assert not np.array_equal(paper_steps, any_steps)
 
 
 class Scripted(Teacher):

@@ -81,7 +81,8 @@ class RunSpec:
     # The teaching options. Their defaults are the ICS components' own (the paper's settings:
     # PaperTiming, TeachingBudget, RuleGeneration, Wilson's covering), written there once.
     trigger: str = _teaching(PaperTiming.name, "teaching.trigger", "--trigger", str, "when to teach: paper (covering or no "
-                             "accurate rule), covering, any", tuple(TRIGGERS))
+                             "accurate rule), covering (fewer than theta_mna actions match), any, empty (no rule "
+                             "matches), paper_empty (no accurate rule matches)", tuple(TRIGGERS))
     teachings: int | None = _teaching(_BUDGET.teachings, "teaching.budget", "--teachings", _budget,
                                       "teaching budget of each robot: a number of teachings >= 0, or -1 for no limit")
     steps_per_teaching: int = _teaching(_BUDGET.steps_per_teaching, "teaching.steps", "--steps-per-teaching", int,
