@@ -236,7 +236,9 @@ def test_resume_after_sigkill_keeps_finished_runs_and_gives_the_same_table(tmp_p
 
 
 def test_ctrl_c_stops_the_workers_and_keeps_the_finished_runs(tmp_path):
-    args = ["compare", "woods2", "--teachers", "none,oracle", "--seeds", "4", "--problems", "300", "--workers", "2",
+    # runs long enough (about 3 s each) that the sweep is still going when the first one is written,
+    # even on a loaded machine
+    args = ["compare", "woods2", "--teachers", "none,oracle", "--seeds", "4", "--problems", "1500", "--workers", "2",
             "--out", str(tmp_path)]
     proc = subprocess.Popen([sys.executable, "-m", "ics_lab.cli", *args], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, start_new_session=True,
