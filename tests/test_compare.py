@@ -235,13 +235,17 @@ def test_resume_after_sigkill_keeps_finished_runs_and_gives_the_same_table(tmp_p
     assert not (tmp_path / "killed" / ".scratch").exists()
 
 
+def _interruptible() -> None:
+    """In the child before it runs: Ctrl-C's default action, which a shell's background job
+    (or anything else that ignores SIGINT) would otherwise hand down as ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_stops_the_workers_and_keeps_the_finished_runs(tmp_path):
-    # runs long enough (about 3 s each) that the sweep is still going when the first one is written,
-    # even on a loaded machine
-    args = ["compare", "woods2", "--teachers", "none,oracle", "--seeds", "4", "--problems", "1500", "--workers", "2",
+    args = ["compare", "woods2", "--teachers", "none,oracle", "--seeds", "4", "--problems", "300", "--workers", "2",
             "--out", str(tmp_path)]
     proc = subprocess.Popen([sys.executable, "-m", "ics_lab.cli", *args], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=_interruptible,
                             env={**os.environ, "PYTHONPATH": str(ROOT)})
     deadline = time.time() + 120
     while time.time() < deadline and not list((tmp_path / "runs").glob("*/run.json")):
