@@ -143,7 +143,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     metrics = result.task_metrics
     print(format_summary(summarize(table, metrics=metrics, milestones=milestones_for(args.problems),
                                    group_by=task_cls.group_by)), end="")
-    print(format_final(table, metric=metrics[0]), end="")
+    print(format_final(table, metric=metrics[0], group_by=task_cls.group_by), end="")
     if task_cls.baselines:
         _print_evaluation(_task_spec(args, args.task), list(task_cls.baselines) + [args.out], 5, 2024,
                           title="greedy episodes beside the baselines")

@@ -169,19 +169,21 @@ def summarize(table: pa.Table, metrics: tuple[str, ...] | list[str] = ("steps", 
     return rows
 
 
-def final_means(table: pa.Table, metric: str = "steps", last: int = 1000) -> dict[str, np.ndarray]:
-    """Per teacher, each run's mean of the metric over its last ``last`` exploit problems."""
+def final_means(table: pa.Table, metric: str = "steps", last: int = 1000,
+                group_by: GroupBy = "robot") -> dict[str, np.ndarray]:
+    """Per teacher (and group, as ``summarize`` groups), each run's mean of the metric over
+    its last ``last`` exploit problems."""
     out = {}
-    for teacher, curve in curves(table, metric, window=1).items():
+    for teacher, curve in curves(table, metric, window=1, group_by=group_by).items():
         out[teacher] = curve[:, -min(last, curve.shape[1]):].mean(axis=1)
     return out
 
 
-def format_final(table: pa.Table, last: int = 1000, metric: str = "steps") -> str:
+def format_final(table: pa.Table, last: int = 1000, metric: str = "steps", group_by: GroupBy = "robot") -> str:
     lines = []
-    length = {teacher: curve.shape[1] for teacher, curve in curves(table, metric, window=1).items()}
+    length = {teacher: curve.shape[1] for teacher, curve in curves(table, metric, window=1, group_by=group_by).items()}
     width = max([16] + [len(teacher) + 2 for teacher in length])
-    for teacher, means in final_means(table, metric=metric, last=last).items():
+    for teacher, means in final_means(table, metric=metric, last=last, group_by=group_by).items():
         n = min(last, length[teacher])
         lines.append(f"  {teacher:<{width}}{metric} over the last {n} exploit problems, per run: mean {means.mean():.3f}, "
                      f"min {means.min():.3f}, max {means.max():.3f} ({len(means)} runs)")
