@@ -33,8 +33,8 @@ def _seed_range(text: str) -> tuple[int, int]:
     except ValueError:
         a, b = -1, -2
     if a < 0 or b < a:
-        raise ConfigError(f"--seeds {text!r} is invalid: give a number of seeds (5: seeds 0..4) or a range A..B "
-                          "with 0 <= A <= B (10..19)")
+        raise ConfigError(f"--seeds {text!r} is invalid: give a number of seeds, 1 or more (5: seeds 0..4), or a "
+                          "range A..B with 0 <= A <= B (10..19)")
     return a, b - a + 1
 
 
@@ -350,6 +350,8 @@ def cmd_teachers(args: argparse.Namespace) -> int:
 
     for name, cls in sorted(teachers().items()):
         sees = "its base's view" if cls.wraps else cls.sees
+        if "sees" in cls.params:  # a teacher that can be told what it sees
+            sees = "/".join(cls.params["sees"].choices)
         print(f"{name:<14} sees {sees:<17} {cls.summary}")
         for key, spec in cls.params.items():
             default = "" if spec.default is None else f" (default {spec.default})"
@@ -382,7 +384,7 @@ def cmd_rules(args: argparse.Namespace) -> int:
                          label=args.source))
     elif args.rules_command == "export":
         table = rules.load_rules(args.source, args.robot, args.task, options)
-        fmt = rules.export(table, args.out, args.format)
+        fmt = rules.export(table, args.out, args.format, force=args.force)
         print(f"wrote {args.out} ({fmt}): {len(table)} rules ({table.micro_size} micro)")
     elif args.rules_command == "compact":
         methods = [m.strip() for m in args.method.split(",") if m.strip()]
@@ -402,7 +404,7 @@ def cmd_rules(args: argparse.Namespace) -> int:
         if len(reports) == 1:
             print(rules.show(table, limit, sort="strength"))
         if args.out:
-            fmt = rules.export(table, args.out)
+            fmt = rules.export(table, args.out, force=args.force)
             print(f"wrote {args.out} ({fmt}): {len(table)} rules")
     else:
         found, tables = rules.find_basic(args.sources, args.robot, args.task, args.min_support, not args.every_rule,
@@ -454,6 +456,8 @@ def _rules_parser(sub: argparse._SubParsersAction) -> None:
     ex.add_argument("source", metavar="SOURCE")
     ex.add_argument("--out", required=True, metavar="FILE", help="the table's file")
     ex.add_argument("--format", default=None, choices=("parquet", "csv", "text"), help="default: by the suffix")
+    ex.add_argument("--force", action="store_true", help="replace an --out file that is not a rule table ics-lab wrote "
+                    "(one that is, is replaced anyway)")
     common(ex)
     co = rs.add_parser("compact", help="compact populations (Wilson's CRA, a quick filter) and judge them",
                        description="Compact each SOURCE by each --method and compare them on the same states "
@@ -465,6 +469,7 @@ def _rules_parser(sub: argparse._SubParsersAction) -> None:
                     "inexperienced and inaccurate rules, keep the best per niche), or both comma-separated (default)")
     co.add_argument("--out", default=None, metavar="FILE", help="write the compacted rule table (one SOURCE, one "
                     "--method)")
+    co.add_argument("--force", action="store_true", help="replace an --out file that is not a rule table ics-lab wrote")
     co.add_argument("--evaluation-episodes", type=int, default=100, metavar="K",
                     help="greedy episodes of each set (default 100; 0: none)")
     co.add_argument("--seed", type=int, default=2024, help="seed of the greedy episodes (default 2024)")

@@ -98,7 +98,11 @@ def difference(held: dict[str, Any] | None, here: dict[str, Any]) -> str:
     held_inputs, inputs = held.get("inputs") or {}, here.get("inputs") or {}
     for option in sorted(set(held_inputs) | set(inputs)):
         if held_inputs.get(option) != inputs.get(option):
-            what = f"teacher parameter {option.removeprefix('teacher.')}" if option.startswith("teacher.") else \
-                f"task option {option}"
+            if option.startswith("teacher."):
+                what = f"teacher parameter {option.removeprefix('teacher.')}"
+            elif option == "init_rules":
+                what = "--init-rules"
+            else:
+                what = f"task option {option}"
             return f"the file of {what} was {held_inputs.get(option)} there, {inputs.get(option)} here"
     return ""

@@ -83,7 +83,6 @@ class ReplayTeacher(Teacher):
             counts[key][step["action"]] = counts[key].get(step["action"], 0) + 1
             first.setdefault(key, {}).setdefault(step["action"], order)
         self.advice = {key: max(c, key=lambda a: (c[a], -first[key][a])) for key, c in counts.items()}
-        self.taught_steps = len(recorded.taught())
 
     def advise(self, view: View) -> int | None:
         key = (np.asarray(view.bits, dtype=np.uint8) + ord("0")).tobytes()

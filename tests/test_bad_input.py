@@ -505,3 +505,12 @@ def test_reproduce_refuses_bad_output_folders_and_options(capsys, tmp_path, prev
     fails(capsys, ["reproduce", "wall_follow", "--out", str(tmp_path / "r")], "the paper's experiment is on woods2")
     fails(capsys, ["reproduce", "--out", str(tmp_path / "r"), "--seeds", "0"], "--seeds 0")
     assert not (tmp_path / "r").exists()
+
+
+def test_a_run_that_fails_before_writing_leaves_no_folder(capsys, tmp_path):
+    """The keyboard teacher finds no terminal when the run opens its teachers, after the
+    folder was locked: the folder the run made goes again, as nothing was written into it."""
+    out = tmp_path / "kb"
+    fails(capsys, ["run", "wall_follow", "--teacher", "keyboard", "--problems", "1", "--out", str(out)],
+          "--teacher keyboard", "standard input is not one")
+    assert not out.exists()

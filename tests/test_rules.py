@@ -347,7 +347,7 @@ def test_compare_grid_recycled_against_scratch(capsys, tmp_path, converged_rules
                      "--quiet", "--milestones", "3", "--grid", f"init.rules=none,{converged_rules}",
                      "--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "init.rules=None" in text and f"init.rules={converged_rules}" in text
+    assert "init.rules=none" in text and f"init.rules={converged_rules}" in text
     import pyarrow.parquet as pq
 
     results = pq.read_table(out / "results.parquet").to_pydict()
@@ -406,3 +406,38 @@ def test_bad_rules_commands_are_one_line_errors(capsys, tmp_path, woods2_run, co
     rule_tables.write(wall_table(rule("1" + "#" * 23, 0)), wall)
     fails(capsys, ["rules", "basic", str(woods2_run), str(wall)], "not of the same bits and actions")
     assert not (tmp_path / "x.parquet").exists() and not (tmp_path / "rules.xlsx").exists()
+
+
+def test_export_replaces_only_its_own_rule_tables_and_a_source_that_names_its_task_takes_no_other(
+        tmp_path, woods2_run, capsys):
+    notes = tmp_path / "notes.txt"
+    notes.write_text("precious\n")
+    for command in (["rules", "export", str(woods2_run), "--out", str(notes)],
+                    ["rules", "compact", str(woods2_run), "--method", "filter", "--evaluation-episodes", "0",
+                     "--out", str(notes)]):
+        assert cli.main(command) == 2
+        assert "the file exists and is not a rule table that ics-lab wrote" in capsys.readouterr().err
+        assert notes.read_text() == "precious\n"
+    table = tmp_path / "rules.csv"
+    assert cli.main(["rules", "export", str(woods2_run), "--out", str(table)]) == 0
+    assert cli.main(["rules", "export", str(woods2_run), "--out", str(table)]) == 0  # its own: replaced
+    assert cli.main(["rules", "export", str(woods2_run), "--out", str(notes), "--force"]) == 0
+    assert rule_tables.read(notes).task == "woods2"
+    capsys.readouterr()
+    assert cli.main(["rules", "show", str(table), "--task", "wall_follow"]) == 2
+    assert "holds rules of task 'woods2'; leave --task out" in capsys.readouterr().err
+    assert cli.main(["rules", "show", str(woods2_run), "--task", "woods2", "--option", "max_steps=20"]) == 2
+    assert "leave --option out" in capsys.readouterr().err
+    assert cli.main(["rules", "show", str(table), "--task", "woods2", "--limit", "1"]) == 0  # the same task: fine
+
+
+def test_a_grid_of_initial_rules_labels_scratch_as_none(tmp_path, woods2_run):
+    from ics_lab.experiments.grid import parse_grid
+    from ics_lab.experiments.rules import load_rules
+    from ics_lab.experiments.sweep import Sweep
+
+    table = tmp_path / "rules.parquet"
+    rule_tables.write(load_rules(woods2_run), table)
+    sweep = Sweep(RunSpec("woods2", problems=2), ("none",), 1, grid=parse_grid("woods2", [f"init.rules=none,{table}"]))
+    assert [label for label, _ in sweep.settings()] == ["init.rules=none", f"init.rules={table}"]
+    assert sweep.jobs()[0].name == "none-init.rules=none-s0"

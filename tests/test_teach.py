@@ -659,7 +659,7 @@ def test_a_changed_session_makes_a_resumed_sweep_compute_its_runs_again(tmp_path
     compare(sweep, out, workers=1, stream=stream)
     log = stream.getvalue()
     assert "1 already finished; 2 to run" in log
-    assert f"2 finished runs computed by other code (the file of teacher parameter session was {digests[replayed[0]]} " \
+    assert f"2 finished runs computed from other input files (the file of teacher parameter session was {digests[replayed[0]]} " \
            "there" in log
     assert (out / "runs" / "none-s0" / "run.json").stat().st_mtime_ns == kept
     for name in replayed:

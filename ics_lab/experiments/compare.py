@@ -171,6 +171,6 @@ def compare(sweep: Sweep, out: Path, *, milestones: list[int] | None = None, wor
     result = execute_sweep(sweep, out, workers=workers, backend=backend, address=address, force=force,
                            quiet=quiet, stream=stream, then=write)
     text = format_comparison(written["summary"], written["tests"], metric, lower)
-    redone = f", {result.redone} of them computed again: other code" if result.redone else ""
+    redone = f", {result.redone} of them computed again: other code or input files" if result.redone else ""
     return text + (f"{len(result.jobs)} runs ({result.kept} kept from before, {result.computed} computed now in "
                    f"{result.seconds:.1f} s{redone})\n")

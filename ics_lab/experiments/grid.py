@@ -53,6 +53,14 @@ def parse_grid(task: str, pairs: list[str]) -> dict[str, list]:
     return grid
 
 
+def value_text(name: str, value: Any) -> str:
+    """A grid value as a setting's label writes it: as given on the command line where the
+    typed value reads otherwise (``init.rules=none``: from scratch)."""
+    if name == "init.rules" and value is None:
+        return "none"
+    return str(value)
+
+
 def apply_option(spec: RunSpec, name: str, value: Any) -> RunSpec:
     """``spec`` with grid dimension ``name`` set to ``value``."""
     if name in TEACHING_OPTIONS:

@@ -39,8 +39,10 @@ def is_rule_table(path: str | Path) -> bool:
 
 
 def load_rules(path: str | Path, robot: str | None = None, task: str | None = None,
-               options: dict[str, Any] | None = None) -> RuleTable:
-    """The rule table a source stands for (module docstring)."""
+               options: dict[str, Any] | None = None, fallback: bool = False) -> RuleTable:
+    """The rule table a source stands for (module docstring). ``task`` and ``options`` name a
+    bare population's task; a source that names its own takes no other (an error), unless
+    they are only a ``fallback`` (recycling rules into a task names the target task)."""
     from ics_lab.experiments.differences import _entries
     from ics_lab.experiments.run import load_population
 
@@ -49,7 +51,7 @@ def load_rules(path: str | Path, robot: str | None = None, task: str | None = No
         raise FileFormatError(f"{path}: no such file or folder; give a rule table (.parquet, .csv, .txt), a "
                               "population .npz or a run folder")
     if p.is_file() and rule_tables.sniff(p) != "population":
-        return rule_tables.read(p)
+        return _own_task(rule_tables.read(p), path, task, options, fallback)
     entries = _entries(str(path), robot)
     if len(entries) > 1:
         raise ConfigError(f"{path}: a run of {len(entries)} robots ({', '.join(e.robot for e in entries)}); name one "
@@ -60,9 +62,9 @@ def load_rules(path: str | Path, robot: str | None = None, task: str | None = No
     if entry.run is not None and record is not None and "bits" in record:
         spec = entry.run.get("spec", {})
         full = entry.run.get("task_options", {}) or {}
-        return rule_tables.from_learner(xcs, record["bits"], record["actions"], str(spec.get("task", "")),
-                                        str(full.get("encoder", "")), dict(spec.get("task_options") or {}),
-                                        source=str(path))
+        return _own_task(rule_tables.from_learner(xcs, record["bits"], record["actions"], str(spec.get("task", "")),
+                                                  str(full.get("encoder", "")), dict(spec.get("task_options") or {}),
+                                                  source=str(path)), path, task, options, fallback)
     if task is None:
         raise ConfigError(f"{path}: no run.json says which task this population is of (and so its bit and action "
                           "names): give --task TASK")
@@ -74,6 +76,30 @@ def load_rules(path: str | Path, robot: str | None = None, task: str | None = No
                                         dict(options or {}), source=str(path))
     finally:
         instance.close()
+
+
+def _written_by_us(path: Path) -> bool:
+    """Whether a file reads back as a rule table (one that ics-lab wrote: its header says so)."""
+    try:
+        rule_tables.read(path)
+    except (IcsLabError, OSError):
+        return False
+    return True
+
+
+def _own_task(table: RuleTable, path: str | Path, task: str | None, options: dict[str, Any] | None,
+              fallback: bool) -> RuleTable:
+    """A source that names its task (a rule table, a run folder's run.json) takes no --task
+    or --option of another: they would be ignored, so they are an error."""
+    if fallback:
+        return table
+    if task is not None and task != table.task:
+        raise ConfigError(f"--task {task}: {path} holds rules of task {table.task!r}; leave --task out (it names the "
+                          "task of a population without run.json)")
+    if options:
+        raise ConfigError(f"--option: {path} names its task and options itself; leave --option out (it is read for a "
+                          "population without run.json)")
+    return table
 
 
 # -- show ------------------------------------------------------------------------------------
@@ -122,11 +148,14 @@ def show(table: RuleTable, limit: int | None = 20, full: bool = False, sort: str
     return "\n".join(lines)
 
 
-def export(table: RuleTable, out: str | Path, fmt: str | None = None) -> str:
+def export(table: RuleTable, out: str | Path, fmt: str | None = None, force: bool = False) -> str:
     """Write the table; returns the format written."""
     out = Path(out)
     if out.is_dir():
         raise ConfigError(f"--out {out}: is a folder; give a file (.parquet, .csv, .txt or .rules)")
+    if out.exists() and not force and not _written_by_us(out):
+        raise ConfigError(f"--out {out}: the file exists and is not a rule table that ics-lab wrote; give another "
+                          "file, or --force to replace it")
     return rule_tables.write(table, out, fmt)
 
 
@@ -347,7 +376,7 @@ def initial_rules(path: str, xcs: XCS, task: Task, robot: int, parameters: str) 
     name; every error names the option and the file."""
     named = task.robots[robot]
     try:
-        table = load_rules(path, task=task.name)
+        table = load_rules(path, task=task.name, fallback=True)
         return recycle(xcs, table, named.bit_names, named.action_names, parameters,
                        target=f"{named.name} of task {task.name!r}")
     except IcsLabError as exc:

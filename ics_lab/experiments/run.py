@@ -11,6 +11,7 @@ them together.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import hashlib
@@ -477,11 +478,13 @@ def run(spec: RunSpec, out: str | Path | None = None, progress: Callable[[int], 
         from ics_lab.display.rerun import live_address
 
         live_address(live)
+    created = out is not None and not Path(out).exists()  # a run that fails before writing leaves no folder
     try:
         lock = FolderLock(out).acquire() if out is not None else None  # released at the end, or by the OS
     except BaseException:
         task.close()
         raise
+    failed = True
     try:
         if out is not None:
             try:
@@ -489,11 +492,16 @@ def run(spec: RunSpec, out: str | Path | None = None, progress: Callable[[int], 
             except BaseException:
                 task.close()
                 raise
-        return _run(spec, task, sessions, teachers, pacer, out, progress, record, image_interval, live, announce,
-                    durable)
+        result = _run(spec, task, sessions, teachers, pacer, out, progress, record, image_interval, live, announce,
+                      durable)
+        failed = False
+        return result
     finally:
         if lock is not None:
-            lock.release()
+            lock.release()  # removes the lock file
+        if failed and created:
+            with contextlib.suppress(OSError):  # only if nothing was written into it
+                Path(out).rmdir()
 
 
 def _run(spec: RunSpec, task: Task, sessions: list[Session], teachers: list[str], pacer: Pacer | None,

@@ -31,7 +31,7 @@ from ics_lab.errors import ConfigError, IcsLabError, UnknownNameError, did_you_m
 from ics_lab.experiments import backends
 from ics_lab.experiments.folders import (SCRATCH, SWEEP_FILES, SWEEP_FORMAT, claim_sweep_folder, run_state, store,
                                         store_failure)
-from ics_lab.experiments.grid import apply_option
+from ics_lab.experiments.grid import apply_option, value_text
 from ics_lab.experiments.progress import Progress
 from ics_lab.experiments.run import RunSpec, build, computed_with
 from ics_lab.files import FolderLock
@@ -91,7 +91,7 @@ class Sweep:
         points: list[dict[str, Any]] = [{}]
         for name, values in self.grid.items():
             points = [{**p, name: v} for p in points for v in values]
-        return [(" ".join(f"{k}={v}" for k, v in p.items()), p) for p in points]
+        return [(" ".join(f"{k}={value_text(k, v)}" for k, v in p.items()), p) for p in points]
 
     def jobs(self) -> list[Job]:
         jobs = []
@@ -211,8 +211,11 @@ def execute_sweep(sweep: Sweep, out: Path, *, workers: int | None = None, backen
                 reasons.setdefault(states[job.name], []).append(job.name)
             for reason, names in reasons.items():
                 shown = ", ".join(names[:3]) + (f" and {len(names) - 3} more" if len(names) > 3 else "")
-                print(f"{_count(len(names), 'finished run')} computed by other code ({reason}) "
-                      f"{'are' if len(names) > 1 else 'is'} computed again, so that no table mixes two codes' "
+                inputs = reason.startswith("the file of ")  # the code is the same, an input file is not
+                what = "from other input files" if inputs else "by other code"
+                mixed = "two inputs'" if inputs else "two codes'"
+                print(f"{_count(len(names), 'finished run')} computed {what} ({reason}) "
+                      f"{'are' if len(names) > 1 else 'is'} computed again, so that no table mixes {mixed} "
                       f"numbers: {shown}", file=stream, flush=True)
         if todo:  # the comparison's tables and plots are of the runs as they were: they go until rewritten
             for name in SWEEP_FILES:
