@@ -342,6 +342,9 @@ def cmd_tasks(args: argparse.Namespace) -> int:
             print(f"    --option {key}=<{spec.type.__name__}>  {spec.help}{default}")
         if cls.xcs_defaults:
             print("    XCS defaults (--xcs NAME=VALUE): " + ", ".join(f"{k}={v}" for k, v in cls.xcs_defaults.items()))
+        if cls.teaching_defaults:
+            print("    teaching defaults: " + ", ".join(f"--{k.replace('_', '-')} {v}"
+                                                      for k, v in cls.teaching_defaults.items()))
     return 0
 
 

@@ -68,6 +68,9 @@ class Task(dm_env.Environment):
     default_teacher: ClassVar[str] = "none"  # the scripted teacher that noisy/sparse variants wrap
     options: ClassVar[dict[str, OptionSpec]] = {}
     xcs_defaults: ClassVar[dict[str, Any]] = {}  # XCS parameters suited to the task
+    # Teaching options the task sets otherwise than the ICS components: {"trigger": name}, the
+    # trigger of a run that names none (RunSpec.trigger None; the components' own is "paper").
+    teaching_defaults: ClassVar[dict[str, Any]] = {}
     summary_metrics: ClassVar[tuple[str, ...]] = ("steps", "system_error")  # the first is the main one
     lower_is_better: ClassVar[frozenset[str]] = frozenset({"steps", "system_error", "collisions"})
     baselines: ClassVar[tuple[str, ...]] = ()  # policies `ics-lab run` evaluates beside the learner

@@ -109,7 +109,8 @@ class Soccer(Task):
                                      "learners' (opponents=scripted)"),
     }
     xcs_defaults = {"N": 2000, "beta": 0.2, "gamma": 0.9, "theta_GA": 25, "epsilon_0": 10.0, "chi": 0.8,
-                    "mu": 0.04, "P_hash": 0.33, "p_explr": 0.3, "doActionSetSubsumption": False}
+                    "mu": 0.04, "P_hash": 0.33, "p_explr": 0.3, "doActionSetSubsumption": False,
+                    "tie_tolerance": 0.0}  # exact ties: this task's figures were measured so (XCSConfig)
     summary_metrics = ("goal_difference", "goals_for", "goals_against", "touches", "possession", "ball_distance",
                        "system_error")
     lower_is_better = frozenset({"goals_against", "ball_distance", "steps", "system_error"})

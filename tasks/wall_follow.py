@@ -78,7 +78,8 @@ class WallFollow(Task):
                              "(at most the arena's start poses)"),
     }
     xcs_defaults = {"N": 2000, "beta": 0.2, "gamma": 0.7, "theta_GA": 25, "epsilon_0": 3.0, "chi": 0.8,
-                    "mu": 0.04, "P_hash": 0.33, "p_explr": 0.3, "doActionSetSubsumption": False}
+                    "mu": 0.04, "P_hash": 0.33, "p_explr": 0.3, "doActionSetSubsumption": False,
+                    "tie_tolerance": 0.0}  # exact ties: this task's figures were measured so (XCSConfig)
     summary_metrics = ("in_band", "perimeter", "collisions", "system_error")
     baselines = ("random", "wall_follower")
     conformance_options = ({"episode_steps": 30}, {"episode_steps": 30, "robots": 2},

@@ -118,7 +118,14 @@ class Woods2(Task):
     }
     xcs_defaults = {"N": 800, "beta": 0.2, "gamma": 0.71, "theta_GA": 25, "epsilon_0": 10.0,
                     "chi": 0.8, "mu": 0.04, "P_hash": 0.33, "p_explr": 1.0,
-                    "doActionSetSubsumption": False}
+                    "doActionSetSubsumption": False,
+                    # Teaching that lasts (measured: the README's teaching table): a taught step pays
+                    # the taught rule alone, and taught rules stay until they have been tried.
+                    "taught_credit": "rule", "protect_taught": True}
+    # The teacher teaches from the first step while its budget lasts: with exploit steps that cover
+    # (--xcs cover_without_learning=true) the paper's timing skips every state an exploit step
+    # covered; without them the two teach alike (tests/test_ics.py).
+    teaching_defaults = {"trigger": "any"}
     conformance_options = ({"max_steps": 20},)
     robots = (Robot("robot0", tuple(f"{d}.{b}" for d in DIRECTIONS for b in ("b0", "b1", "b2")), DIRECTIONS),)
 

@@ -31,12 +31,17 @@ PATH = Path(__file__).parent / "data" / "before_multi_robot_loop.json"
 DATA = json.loads(PATH.read_text())
 RUNS = [name for name, entry in DATA.items() if isinstance(entry, dict) and "columns" in entry]
 
+# The learner's choices that came after the data was taken, set as they were then: exact ties,
+# taught steps crediting their action set, no protection of taught rules (Woods2's defaults
+# changed with the teaching study; the robot tasks keep these).
+OLD_WOODS2 = {"tie_tolerance": 0.0, "taught_credit": "action_set", "protect_taught": False}
 # What the data holds: runs of both tasks, ...
 TAKEN_RUNS = {
-    "woods2-none": RunSpec("woods2", "none", seed=5, problems=40),
-    "woods2-oracle": RunSpec("woods2", "oracle", seed=6, problems=40),
-    "woods2-noisy": RunSpec("woods2", "noisy:0.2", seed=7, problems=40, covering="similar"),
-    "woods2-sparse-any": RunSpec("woods2", "sparse:2", seed=8, problems=30, trigger="any", teachings=20),
+    "woods2-none": RunSpec("woods2", "none", seed=5, problems=40, xcs=OLD_WOODS2),
+    "woods2-oracle": RunSpec("woods2", "oracle", seed=6, problems=40, xcs=OLD_WOODS2),
+    "woods2-noisy": RunSpec("woods2", "noisy:0.2", seed=7, problems=40, covering="similar", xcs=OLD_WOODS2),
+    "woods2-sparse-any": RunSpec("woods2", "sparse:2", seed=8, problems=30, trigger="any", teachings=20,
+                                 xcs=OLD_WOODS2),
     "wall_follow-teacher": RunSpec("wall_follow", "wall_follower", seed=1, problems=3, teachings=20,
                                    steps_per_teaching=10, task_options={"episode_steps": 80}),
     "wall_follow-overseer-camera": RunSpec("wall_follow", "overseer", seed=2, problems=2, teachings=10,
@@ -164,7 +169,7 @@ def test_evaluations_and_sampled_states_are_the_old_ones(tmp_path):
     for policy, figures in DATA["evaluate"].items():
         assert _wall_figures(policy, 2, 11) == figures, policy
     assert _wall_states() == DATA["sample_states"]
-    woods2 = RunSpec("woods2")
+    woods2 = RunSpec("woods2", xcs=OLD_WOODS2)
     for policy, figures in DATA["evaluate_woods2"].items():
         assert evaluate(woods2, policy, episodes=3, seed=4)["robot0"] == figures, policy
     specs = {name: RunSpec(**DATA[name]["spec"]) for name in ("woods2-oracle", "woods2-none")}

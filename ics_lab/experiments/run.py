@@ -81,9 +81,11 @@ class RunSpec:
     xcs: dict[str, Any] = field(default_factory=dict)  # overrides of the task's XCS parameters
     # The teaching options. Their defaults are the ICS components' own (the paper's settings:
     # PaperTiming, TeachingBudget, RuleGeneration, Wilson's covering), written there once.
-    trigger: str = _teaching(PaperTiming.name, "teaching.trigger", "--trigger", str, "when to teach: paper (covering or no "
-                             "accurate rule), covering (fewer than theta_mna actions match), any, empty (no rule "
-                             "matches), paper_empty (no accurate rule matches)", tuple(TRIGGERS))
+    # None: the task's own default (Task.teaching_defaults), else the paper's timing.
+    trigger: str | None = _teaching(None, "teaching.trigger", "--trigger", str, "when to teach: paper (covering or "
+                                    "no accurate rule), covering (fewer than theta_mna actions match), any, empty (no "
+                                    "rule matches), paper_empty (no accurate rule matches) (default: the task's, "
+                                    "ics-lab tasks shows it; paper unless the task says otherwise)", tuple(TRIGGERS))
     teachings: int | None = _teaching(_BUDGET.teachings, "teaching.budget", "--teachings", _budget,
                                       "teaching budget of each robot: a number of teachings >= 0, or -1 for no limit")
     steps_per_teaching: int = _teaching(_BUDGET.steps_per_teaching, "teaching.steps", "--steps-per-teaching", int,
@@ -123,6 +125,8 @@ class RunSpec:
     def __post_init__(self) -> None:
         # The robots' teachers joined by + (a run's --teacher may join them by commas too).
         self.teacher = "+".join(teacher_parts(self.teacher))
+        if self.trigger is None:
+            self.trigger = default_trigger(self.task)
 
     @property
     def run_id(self) -> str:
@@ -152,6 +156,16 @@ class RunSpec:
             value, choices = getattr(self, option.name), option.metadata["choices"]
             if choices and value not in choices:
                 raise UnknownNameError(f"{option.metadata['flag']} {value!r}: {did_you_mean(str(value), list(choices))}")
+
+
+def default_trigger(task: str) -> str:
+    """The trigger a run of ``task`` teaches with unless told otherwise: the task's
+    ``teaching_defaults``, else the paper's timing (also for a task that does not load:
+    building the run says why)."""
+    try:
+        return load_task(task).teaching_defaults.get("trigger", PaperTiming.name)
+    except IcsLabError:
+        return PaperTiming.name
 
 
 TEACHING_OPTIONS: dict[str, dataclasses.Field] = {f.metadata["grid"]: f for f in dataclasses.fields(RunSpec)

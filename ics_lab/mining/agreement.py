@@ -40,8 +40,7 @@ def greedy_actions(xcs: XCS, bits: np.ndarray) -> frozenset[int] | None:
         state, _ = xcs.encode(bits)
         suggested = xcs.coverer.suggest(xcs, state)
         return None if suggested is None else frozenset((int(suggested),))
-    best = pa[advocated].max()
-    return frozenset(np.flatnonzero(advocated & (pa == best)).tolist())  # exact ties, as XCS.act compares
+    return frozenset(xcs.best_actions(pa))  # ties as XCS.act compares them (XCSConfig.tie_tolerance)
 
 
 def greedy_action(xcs: XCS, bits: np.ndarray, rng: np.random.Generator | None = None) -> int:

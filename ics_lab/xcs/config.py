@@ -17,11 +17,12 @@ CROSSOVERS = ("two_point", "uniform")
 GA_NICHES = ("action", "match")
 GA_DELETIONS = ("after_both", "after_each_child")
 TRUNCATIONS = ("forget", "bootstrap")
+TAUGHT_CREDITS = ("action_set", "rule")
 
 
 _NUMBERS = ("N", "beta", "alpha", "epsilon_0", "nu", "gamma", "theta_GA", "chi", "mu", "theta_del", "delta",
             "theta_sub", "P_hash", "p_I", "epsilon_I", "F_I", "p_explr", "tau", "fitness_reduction",
-            "error_reduction")
+            "error_reduction", "tie_tolerance")
 
 
 @dataclass(frozen=True)
@@ -51,6 +52,21 @@ class XCSConfig:
       identical; on Woods2 cut after 10 steps (20 seeds x 1000 problems, no teacher and the
       oracle) the two are alike, each within the other's 95% interval (the README has the
       table and the command).
+    - ``tie_tolerance``: predictions within this fraction of the best one (relative to
+      max(|best|, 1)) are ties, which a greedy step breaks at random. The fitness-weighted
+      mean of equal predictions is not always exactly equal in floating point (three rules
+      at p_I = 10 average to 10.000000000000002), so with 0 (exact comparison) rounding
+      noise picks one of several untried actions, the same one at every visit: a greedy
+      animat walks into the same rock until the step limit. 1e-9 is the default; the
+      robot tasks set 0, the comparison their figures were measured with.
+    - ``taught_credit``: what a taught step (``XCS.teach``) credits. ``action_set`` (the
+      default): every rule of the match set that advocates the taught action, as any step.
+      ``rule``: the taught rule alone. A general rule that advocates the taught action is
+      then not paid for the teacher's moves, which are right where the rule is tested only
+      by them (measured on Woods2: the README's teaching table).
+    - ``protect_taught``: a taught rule is not deleted while its experience is at most
+      theta_del, the experience after which deletion trusts a rule's fitness (the default
+      False deletes it like any rule).
     """
 
     N: int = 800  # maximum population size, in microclassifiers
@@ -82,6 +98,9 @@ class XCSConfig:
     truncation: str = "forget"  # the last action set of a problem cut at its step limit: forget or bootstrap
     fitness_reduction: float = 0.1  # children's fitness is multiplied by this
     error_reduction: float = 0.25  # children's error is multiplied by this (as in XCSJava and xcslib)
+    tie_tolerance: float = 1e-9  # predictions this close to the best (relative) are ties (see the docstring)
+    taught_credit: str = "action_set"  # a taught step credits its action set, or the taught rule alone
+    protect_taught: bool = False  # taught rules kept until their experience exceeds theta_del
 
     def __post_init__(self) -> None:
         for name in _NUMBERS:
@@ -90,7 +109,7 @@ class XCSConfig:
                 raise ConfigError(f"XCSConfig.{name}={value!r} is not a number: give a number")
             if not math.isfinite(value):
                 raise ConfigError(f"XCSConfig.{name}={value!r} is not finite: give a finite number")
-        for name in ("doGASubsumption", "doActionSetSubsumption", "cover_without_learning"):
+        for name in ("doGASubsumption", "doActionSetSubsumption", "cover_without_learning", "protect_taught"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"XCSConfig.{name}={getattr(self, name)!r} is invalid: use true or false")
 
@@ -126,6 +145,9 @@ class XCSConfig:
         check("ga_niche", self.ga_niche in GA_NICHES, f"use one of {', '.join(GA_NICHES)}")
         check("ga_deletion", self.ga_deletion in GA_DELETIONS, f"use one of {', '.join(GA_DELETIONS)}")
         check("truncation", self.truncation in TRUNCATIONS, f"use one of {', '.join(TRUNCATIONS)}")
+        check("taught_credit", self.taught_credit in TAUGHT_CREDITS, f"use one of {', '.join(TAUGHT_CREDITS)}")
+        check("tie_tolerance", 0.0 <= self.tie_tolerance < 1.0, "use a number in [0, 1): 1e-9 treats rounding "
+              "noise as ties, 0 compares exactly")
 
     def replace(self, **changes: object) -> XCSConfig:
         """A copy with some parameters changed; unknown names are a ConfigError."""

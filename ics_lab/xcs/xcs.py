@@ -17,6 +17,7 @@ population, delete from population.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
@@ -26,7 +27,8 @@ import numpy as np
 from ics_lab.errors import ConfigError, InputError, UsageError
 from ics_lab.xcs.config import XCSConfig
 from ics_lab.xcs.rules import MatchSetView
-from ics_lab.xcs.population import ACTION_SET_SIZE, ERROR, FITNESS, PREDICTION, Population, bits_to_int, int_to_words
+from ics_lab.xcs.population import (ACTION_SET_SIZE, ERROR, FITNESS, ORIGIN_CODE, PREDICTION, Population, bits_to_int,
+                                    int_to_words)
 
 if TYPE_CHECKING:
     from collections.abc import Iterable
@@ -35,6 +37,7 @@ if TYPE_CHECKING:
     from ics_lab.xcs.table import PopulationTable
 
 _ENCODE_CACHE_LIMIT = 1 << 16
+_TAUGHT = ORIGIN_CODE["taught"]
 
 
 @dataclass(frozen=True)
@@ -264,7 +267,12 @@ class XCS:
         advocated = pa[~np.isnan(pa)]
         self._max_pa = float(advocated.max()) if advocated.size else 0.0  # pays [A]-1 like act() does
         self._finish_step(state, match_set, actions, pa, action, "teacher", learn)
-        return slot if self.pop.id[slot] == taught_id else -1
+        alive = self.pop.id[slot] == taught_id  # learning the previous step may have deleted it
+        if self.config.taught_credit == "rule":  # the taught rule alone is paid for this step
+            step = self.last
+            keep = step.action_set[step.ids == taught_id] if alive else step.action_set[:0]
+            self.last = dataclasses.replace(step, action_set=keep, ids=self.pop.id[keep])
+        return slot if alive else -1
 
     def reward(self, r: float, terminal: bool) -> None:
         """Pay the last action; ``terminal``: the problem ended at its goal (the action set is
@@ -428,10 +436,26 @@ class XCS:
         self._max_pa = best_value
         if explore and self.rng.random() < self.config.p_explr:
             return valid[int(self.rng.integers(len(valid)))], "explore"
-        best = [a for a in valid if values[a] == best_value]
+        best = self._tied(values, valid, best_value)
         if len(best) == 1:
             return best[0], "learner"
         return best[int(self.rng.integers(len(best)))], "learner"
+
+    def _tied(self, values: list[float], valid: list[int], best_value: float) -> list[int]:
+        """The actions of ``valid`` whose prediction ties with ``best_value`` (within
+        ``config.tie_tolerance``, relative to max(|best|, 1))."""
+        tolerance = self.config.tie_tolerance
+        if not tolerance:
+            return [a for a in valid if values[a] == best_value]
+        floor = best_value - tolerance * max(abs(best_value), 1.0)
+        return [a for a in valid if values[a] >= floor]
+
+    def best_actions(self, pa: np.ndarray) -> list[int]:
+        """The actions a greedy step chooses among (uniformly) for the prediction array ``pa``:
+        the best, with every one that ties with it; empty where no action is advocated."""
+        values = pa.tolist()
+        valid = [a for a, v in enumerate(values) if v == v]  # v != v only for NaN
+        return self._tied(values, valid, max(values[a] for a in valid)) if valid else []
 
     def prediction_array(self, bits: object) -> np.ndarray:
         """The prediction array for an input, without covering or learning (NaN: no advocate)."""
@@ -666,6 +690,8 @@ class XCS:
             weak = ((fitness < (cfg.delta * mean_fitness) * numerosity) & (pop.experience > cfg.theta_del)).nonzero()[0]
             if weak.size:
                 vote[weak] *= mean_fitness * numerosity[weak] / np.maximum(fitness[weak], 1e-300)
+            if cfg.protect_taught:  # taught rules stay until deletion may judge their fitness
+                vote[(pop.origin == _TAUGHT) & (pop.experience <= cfg.theta_del)] = 0.0
             cum = np.cumsum(vote, out=vote)
             if cum[-1] <= 0.0:  # every vote is zero (no action set seen yet): uniform over microclassifiers
                 cum = np.cumsum(numerosity.astype(float))
