@@ -255,7 +255,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
                   image_interval=_interval(args, args.record != "none"), first_seed=first)
     try:
         text = compare(sweep, Path(args.out), milestones=milestones, workers=args.workers, backend=args.backend,
-                       address=args.ray_address, force=args.force, quiet=args.quiet)
+                       address=args.ray_address, force=args.force, quiet=args.quiet, metric=args.metric,
+                       count=args.count)
     except KeyboardInterrupt:
         return _sweep_interrupted()
     print(text, end="")
@@ -562,6 +563,13 @@ def parser() -> argparse.ArgumentParser:
                    "init.parameters, xcs.NAME, task.NAME")
     c.add_argument("--milestones", default=None, metavar="K1,K2",
                    help="exploit problems to summarise at (default: 50, 100, 200, 500, 1000, 5000 up to --problems)")
+    c.add_argument("--metric", default=None, metavar="NAME",
+                   help="the metric printed and tested (default: the task's main one, e.g. steps; also goal: the "
+                   "share of problems that ended at their goal, not cut at the step limit, and steps_to_goal: the "
+                   "steps of those problems alone)")
+    c.add_argument("--count", default="exploit", choices=("exploit", "every"),
+                   help="what k counts: exploit problems (default), or every problem, explore and exploit, in the "
+                   "order they ran (the paper's counting: k=50 is 25 explore and 25 exploit problems)")
     c.add_argument("--workers", type=int, default=None, help="parallel runs (default: the number of cores)")
     c.add_argument("--backend", default="local", choices=("local", "ray"),
                    help="local processes (default), or Ray tasks (pip install 'ics-lab[ray]')")

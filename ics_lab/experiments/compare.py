@@ -21,16 +21,20 @@ from typing import TextIO
 
 import pyarrow as pa
 
-from ics_lab.errors import ConfigError
+from ics_lab.errors import ConfigError, UnknownNameError, did_you_mean
 from ics_lab.experiments.grid import option_values
 from ics_lab.experiments.plots import plot_curves, plot_effort
 from ics_lab.experiments.results import read_table, to_arrow, write_table
-from ics_lab.experiments.stats import holm, mann_whitney
-from ics_lab.experiments.summary import GroupBy, format_summary, milestones_for, run_curves, summarize
+from ics_lab.experiments.stats import difference_interval, holm, mann_whitney
+from ics_lab.experiments.summary import COUNTS, GroupBy, format_summary, milestones_for, run_curves, summarize
 from ics_lab.experiments.sweep import Sweep, SweepResult, execute_sweep
 from ics_lab.plugins import load_task
 
 ALPHA = 0.05
+# What --metric may name besides the task's summary metrics, and whether lower is better: goal,
+# the share of problems that ended at their goal (not cut at the step limit), and steps_to_goal,
+# the steps of those problems alone (summary.DERIVED_METRICS).
+_EXTRA_METRICS = {"goal": False, "steps": True, "reward": False, "steps_to_goal": True}
 
 
 def collect(out: Path, sweep: Sweep) -> pa.Table:
@@ -49,10 +53,11 @@ def collect(out: Path, sweep: Sweep) -> pa.Table:
 
 
 def pairwise_tests(table: pa.Table, metric: str, milestones: list[int] | tuple[int, ...], lower_is_better: bool,
-                   group_by: GroupBy = "robot") -> list[dict]:
+                   group_by: GroupBy = "robot", count: str = "exploit") -> list[dict]:
     """Every pair of teachers, per setting and group (robot or role) and milestone: a family of
-    tests, Holm-adjusted; robots are never tested against each other."""
-    found = run_curves(table, metric, group_by=group_by)
+    tests, Holm-adjusted, and the difference of their means with its bootstrap interval;
+    robots are never tested against each other."""
+    found = run_curves(table, metric, group_by=group_by, count=count)
     rows = []
     for setting, group in dict.fromkeys((s, g) for s, g, _ in found):
         teachers = [t for s, g, t in found if (s, g) == (setting, group)]
@@ -63,8 +68,9 @@ def pairwise_tests(table: pa.Table, metric: str, milestones: list[int] | tuple[i
                 if k > min(ca.shape[1], cb.shape[1]):
                     continue
                 test = mann_whitney(ca[:, k - 1], cb[:, k - 1])
+                difference, low, high = difference_interval(ca[:, k - 1], cb[:, k - 1])
                 family.append({"setting": setting, "group": group, "metric": metric, "problem": k, "teacher_a": a,
-                               "teacher_b": b, **test})
+                               "teacher_b": b, **test, "difference": difference, "diff_low": low, "diff_high": high})
             for row, adjusted in zip(family, holm([r["p"] for r in family])):
                 row["p_holm"] = float(adjusted)
                 better = ""
@@ -79,7 +85,7 @@ def pairwise_tests(table: pa.Table, metric: str, milestones: list[int] | tuple[i
 SUMMARY_COLUMNS = ("setting", "group", "teacher", "metric", "problem", "runs", "mean", "ci_low", "ci_high", "teachings",
                    "taught_steps")
 TEST_COLUMNS = ("setting", "group", "metric", "problem", "teacher_a", "teacher_b", "n_a", "n_b", "median_a", "median_b",
-                "U", "p", "prob_a_greater", "rank_biserial", "p_holm", "better")
+                "U", "p", "prob_a_greater", "rank_biserial", "p_holm", "better", "difference", "diff_low", "diff_high")
 
 
 def _rows_table(rows: list[dict], names: tuple[str, ...]) -> pa.Table:
@@ -93,7 +99,8 @@ def _rows_table(rows: list[dict], names: tuple[str, ...]) -> pa.Table:
     return to_arrow({name: [r[name] for r in rows] for name in names})
 
 
-def format_comparison(summary: list[dict], tests: list[dict], metric: str, lower_is_better: bool) -> str:
+def format_comparison(summary: list[dict], tests: list[dict], metric: str, lower_is_better: bool,
+                      count: str = "exploit") -> str:
     """The summary of the main metric with its teaching effort, then per setting the
     pairwise tests and their verdicts."""
     from tabulate import tabulate
@@ -104,7 +111,7 @@ def format_comparison(summary: list[dict], tests: list[dict], metric: str, lower
     lines = []
     for setting in dict.fromkeys(r["setting"] for r in rows):
         lines += format_summary([r for r in rows if r["setting"] == setting], interval="bootstrap", digits=3,
-                                goal=goal, effort=True).rstrip("\n").splitlines()
+                                goal=goal, effort=True, count=count).rstrip("\n").splitlines()
         pairs = [t for t in tests if t["setting"] == setting]
         if pairs:
             several = any(t["group"] for t in pairs)
@@ -114,13 +121,17 @@ def format_comparison(summary: list[dict], tests: list[dict], metric: str, lower
             def name(t: dict) -> str:
                 return f"{t['group'] + ': ' if t['group'] else ''}{t['teacher_a']} vs {t['teacher_b']}"
 
-            table = []
-            for pair in dict.fromkeys(name(t) for t in pairs):
-                cells = {t["problem"]: t for t in pairs if name(t) == pair}
-                table.append([pair] + [_test_cell(cells.get(k)) for k in milestones])
-            text = tabulate(table, [""] + [f"k={k}" for k in milestones], tablefmt="plain", disable_numparse=True,
-                            colalign=("left",) + ("right",) * len(milestones))
-            lines += ["  " + line for line in text.splitlines()]
+            for cell in (_test_cell, _difference_cell):
+                if cell is _difference_cell:
+                    lines.append("  difference of the means, a - b, with its 95% bootstrap interval (each "
+                                 "teacher's runs resampled on their own):")
+                table = []
+                for pair in dict.fromkeys(name(t) for t in pairs):
+                    cells = {t["problem"]: t for t in pairs if name(t) == pair}
+                    table.append([pair] + [cell(cells.get(k)) for k in milestones])
+                text = tabulate(table, [""] + [f"k={k}" for k in milestones], tablefmt="plain", disable_numparse=True,
+                                colalign=("left",) + ("right",) * len(milestones))
+                lines += ["  " + line for line in text.splitlines()]
             verdicts: dict[tuple, list[str]] = {}
             for t in pairs:
                 if t["better"]:
@@ -134,6 +145,14 @@ def format_comparison(summary: list[dict], tests: list[dict], metric: str, lower
     return "\n".join(lines)
 
 
+def _difference_cell(row: dict | None) -> str:
+    if row is None or row["difference"] != row["difference"]:
+        return ""
+    if row["diff_low"] != row["diff_low"]:
+        return f"{row['difference']:+.3f}"
+    return f"{row['difference']:+.3f} [{row['diff_low']:+.3f}, {row['diff_high']:+.3f}]"
+
+
 def _test_cell(row: dict | None) -> str:
     if row is None or row["p_holm"] != row["p_holm"]:
         return ""
@@ -142,35 +161,50 @@ def _test_cell(row: dict | None) -> str:
 
 def compare(sweep: Sweep, out: Path, *, milestones: list[int] | None = None, workers: int | None = None,
             backend: str = "local", address: str | None = None, force: bool = False, quiet: bool = False,
-            stream: TextIO | None = None) -> str:
+            stream: TextIO | None = None, metric: str | None = None, count: str = "exploit") -> str:
     """Run the sweep (resuming in ``out``), then write the table, summary, tests and plots; returns the text.
-    The folder is held for this process all along (a second sweep on it is refused)."""
+    The folder is held for this process all along (a second sweep on it is refused).
+
+    ``metric`` is the one printed and tested (default: the task's main one; the summary holds
+    every summary metric and it); ``count="every"`` counts every problem, explore and exploit
+    (the paper's counting), in the summary, the tests and the milestones: milestone k is then
+    the k-th problem, up to twice --problems."""
     task_cls = load_task(sweep.base.task)
-    milestones = sorted(set(milestones or milestones_for(sweep.base.problems)))
-    bad = [k for k in milestones if not 1 <= k <= sweep.base.problems]
+    if count not in COUNTS:
+        raise ConfigError(f"--count {count!r}: use exploit (exploit problems only, the default) or every (every "
+                          "problem, explore and exploit: the paper's counting)")
+    last = sweep.base.problems * (2 if count == "every" else 1)
+    milestones = sorted(set(milestones or milestones_for(last)))
+    bad = [k for k in milestones if not 1 <= k <= last]
     if bad:
-        raise ConfigError(f"--milestones {bad[0]}: a milestone is an exploit problem from 1 to --problems "
-                          f"({sweep.base.problems})")
+        what = "an exploit problem" if count == "exploit" else "a problem (explore and exploit counted)"
+        raise ConfigError(f"--milestones {bad[0]}: a milestone is {what} from 1 to {last}")
     out = Path(out)
-    metric = task_cls.summary_metrics[0]
-    lower = metric in task_cls.lower_is_better
+    metrics = tuple(task_cls.summary_metrics)
+    if metric is None:
+        metric = metrics[0]
+    elif metric not in metrics and metric not in _EXTRA_METRICS:
+        raise UnknownNameError(f"--metric {metric!r}: {did_you_mean(metric, list(dict.fromkeys([*metrics, *_EXTRA_METRICS])))}")
+    if metric not in metrics:
+        metrics = (*metrics, metric)
+    lower = metric in task_cls.lower_is_better or metric in _EXTRA_METRICS and _EXTRA_METRICS[metric]
     group_by = task_cls.group_by
     written: dict[str, list[dict]] = {}
 
     def write(result: SweepResult) -> None:  # while the sweep still holds the folder
         table = collect(out, sweep)
-        written["summary"] = summarize(table, task_cls.summary_metrics, milestones, group_by=group_by,
-                                       interval="bootstrap")
-        written["tests"] = pairwise_tests(table, metric, milestones, lower, group_by)
+        written["summary"] = summarize(table, metrics, milestones, group_by=group_by, interval="bootstrap",
+                                       count=count)
+        written["tests"] = pairwise_tests(table, metric, milestones, lower, group_by, count)
         write_table(_rows_table(written["summary"], SUMMARY_COLUMNS), out / "summary")
         write_table(_rows_table(written["tests"], TEST_COLUMNS), out / "tests")
-        plot_curves(table, metric, out / "curves.png", sweep.base.task, group_by=group_by)
-        plot_effort(table, metric, milestones, out / "effort.png", sweep.base.task, group_by)
+        plot_curves(table, metric, out / "curves.png", sweep.base.task, group_by=group_by, count=count)
+        plot_effort(table, metric, milestones, out / "effort.png", sweep.base.task, group_by, count)
         write_table(table, out / "results")  # last: the complete table of a complete sweep
 
     result = execute_sweep(sweep, out, workers=workers, backend=backend, address=address, force=force,
                            quiet=quiet, stream=stream, then=write)
-    text = format_comparison(written["summary"], written["tests"], metric, lower)
+    text = format_comparison(written["summary"], written["tests"], metric, lower, count)
     redone = f", {result.redone} of them computed again: other code or input files" if result.redone else ""
     return text + (f"{len(result.jobs)} runs ({result.kept} kept from before, {result.computed} computed now in "
                    f"{result.seconds:.1f} s{redone})\n")

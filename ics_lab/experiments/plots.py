@@ -15,12 +15,14 @@ from ics_lab.files import atomic_path
 
 
 def plot_curves(table: pa.Table, metric: str, path: Path, title: str, *, ylabel: str | None = None,
-                group_by: GroupBy = "robot", optimum: float | None = None, early: int | None = None) -> None:
+                group_by: GroupBy = "robot", optimum: float | None = None, early: int | None = None,
+                count: str = "exploit") -> None:
     """The metric's learning curves, a panel per setting (and, with ``early``, a panel of the
     first ``early`` problems beside each): mean over runs with a 95% Student-t band, and the
-    ``optimum`` as a dashed line."""
+    ``optimum`` as a dashed line. ``count="every"`` counts every problem (see ``run_curves``)."""
     plt = _pyplot()
-    found = run_curves(table, metric, group_by=group_by)
+    found = run_curves(table, metric, group_by=group_by, count=count)
+    problem = "exploit problem" if count == "exploit" else "problem (explore and exploit)"
     settings = list(dict.fromkeys(s for s, _, _ in found))
     limits = [early, None] if early else [None]
     panels = [(setting, limit) for setting in settings for limit in limits]
@@ -37,22 +39,23 @@ def plot_curves(table: pa.Table, metric: str, path: Path, title: str, *, ylabel:
             ax.fill_between(x, bands[:, 1], bands[:, 2], alpha=0.25)
         if optimum is not None:
             ax.axhline(optimum, color="k", linestyle="--", linewidth=0.8, label=f"optimum {optimum}")
-        ax.set_xlabel("exploit problem")
+        ax.set_xlabel(problem)
         ax.set_ylabel(ylabel or metric)
         ax.grid(linestyle=":", linewidth=0.6)
         part = f"first {limit} problems" if limit else ("all problems" if early else "")
         ax.set_title(", ".join(t for t in (setting or ("" if early else "all runs"), part) if t), fontsize=9)
         ax.legend(fontsize=8)
-    fig.suptitle(f"{title}: {ylabel or metric}\n(moving average over {WINDOW} exploit problems; bands: 95% "
+    fig.suptitle(f"{title}: {ylabel or metric}\n(moving average over {WINDOW} {problem}s; bands: 95% "
                  "t-interval over runs)", fontsize=10)
     _save(plt, fig, path)
 
 
 def plot_effort(table: pa.Table, metric: str, milestones: list[int], path: Path, title: str,
-                group_by: GroupBy = "robot") -> None:
+                group_by: GroupBy = "robot", count: str = "exploit") -> None:
     """Per setting, a panel at the first and at the last milestone: the metric against taught steps."""
     plt = _pyplot()
-    found = run_curves(table, metric, group_by=group_by)
+    found = run_curves(table, metric, group_by=group_by, count=count)
+    problem = "exploit problem" if count == "exploit" else "problem"
     settings = list(dict.fromkeys(s for s, _, _ in found))
     ks = list(dict.fromkeys((min(milestones), max(milestones))))
     panels = [(setting, k) for setting in settings for k in ks]
@@ -71,7 +74,7 @@ def plot_effort(table: pa.Table, metric: str, milestones: list[int], path: Path,
             ax.errorbar([x.mean()], [mean], yerr=[[mean - low], [high - mean]] if low == low else None,
                         color=colour, marker="D", capsize=4, label=label(teacher, group))
         ax.set_xlabel(f"taught steps used up to problem {k}")
-        ax.set_ylabel(f"{metric} at exploit problem {k}")
+        ax.set_ylabel(f"{metric} at {problem} {k}")
         ax.grid(linestyle=":", linewidth=0.6)
         ax.set_title(f"{setting + ', ' if setting else ''}k={k}", fontsize=9)
         ax.legend(fontsize=8)

@@ -32,6 +32,30 @@ def bootstrap_interval(samples: np.ndarray | list[float], level: float = 0.95, r
     return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
+def difference_interval(a: np.ndarray | list[float], b: np.ndarray | list[float], level: float = 0.95,
+                        resamples: int = RESAMPLES, seed: int = 0) -> tuple[float, float, float]:
+    """mean(a) - mean(b) and its percentile-bootstrap interval, each sample resampled on its own
+    (independent samples; NaNs dropped). A sample of fewer than two gives no interval (NaN
+    bounds); two samples of one value each give a zero-width one."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    a, b = a[~np.isnan(a)], b[~np.isnan(b)]
+    if a.size == 0 or b.size == 0:
+        return float("nan"), float("nan"), float("nan")
+    difference = float(a.mean() - b.mean())
+    if a.size < 2 or b.size < 2:
+        return difference, float("nan"), float("nan")
+    if np.all(a == a[0]) and np.all(b == b[0]):
+        return difference, difference, difference
+
+    def statistic(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
+        return x.mean(axis=axis) - y.mean(axis=axis)
+
+    result = stats.bootstrap((a, b), statistic, confidence_level=level, n_resamples=resamples, method="percentile",
+                             random_state=np.random.default_rng(seed), vectorized=True)
+    return difference, float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
 def mann_whitney(a: np.ndarray | list[float], b: np.ndarray | list[float]) -> dict[str, float]:
     """Two-sided Mann-Whitney U test of samples ``a`` and ``b`` (NaNs dropped).
 

@@ -70,17 +70,26 @@ def label(teacher: str, group: str) -> str:
     return f"{teacher} {group}" if group else teacher
 
 
-def series(table: pa.Table, group_by: GroupBy = "robot") -> dict[tuple, dict[tuple, tuple]]:
+COUNTS = ("exploit", "every")
+
+
+def series(table: pa.Table, group_by: GroupBy = "robot", count: str = "exploit") -> dict[tuple, dict[tuple, tuple]]:
     """The exploit rows as learning series: {(setting, group, teacher): {(run_id, group):
     (problems, rows)}}, each series in problem order. The robots of one group in one run
-    make one series (``rows`` then holds several rows per problem, pooled by ``pooled``)."""
+    make one series (``rows`` then holds several rows per problem, pooled by ``pooled``).
+    ``count="every"`` (the paper's counting) takes every problem, explore and exploit, in
+    the order they ran: problem k of the pairs is then 2k-1 (explore) and 2k (exploit)."""
+    if count not in COUNTS:
+        raise ConfigError(f"count {count!r}: use 'exploit' (exploit problems only) or 'every' (every problem)")
     settings = table["setting"].to_pylist() if "setting" in table.column_names else [""] * table.num_rows
     teachers, run_ids, modes = (table[name].to_pylist() for name in ("teacher", "run_id", "mode"))
     problems = table["problem"].to_numpy()
+    if count == "every":
+        problems = 2 * problems - (np.array(modes) == "explore")
     out: dict[tuple, dict[tuple, list]] = {}
     for i, (setting, group, teacher, run_id, mode) in enumerate(zip(settings, groups(table, group_by), teachers,
                                                                    run_ids, modes)):
-        if mode == "exploit":
+        if mode == "exploit" or count == "every":
             out.setdefault((setting, group, teacher), {}).setdefault((run_id, group), []).append(i)
     return {key: {run: _ordered(problems, np.array(rows)) for run, rows in runs.items()} for key, runs in out.items()}
 
@@ -99,8 +108,22 @@ def pooled(values: np.ndarray, problems: np.ndarray, rows: np.ndarray) -> np.nda
     return np.bincount(inverse, weights=values[rows]) / np.bincount(inverse)
 
 
-def run_curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: GroupBy = "robot"
-               ) -> dict[tuple[str, str, str], dict[str, np.ndarray]]:
+# Metrics computed from a run's columns: the steps of the problems that ended at their goal
+# (NaN for a problem cut at the step limit, which the moving average skips), so that stuck
+# problems are counted apart from the others (their share is 1 - goal).
+DERIVED_METRICS = ("steps_to_goal",)
+
+
+def metric_values(table: pa.Table, metric: str) -> np.ndarray:
+    """A metric per row of the table, as floats: a column, or one of DERIVED_METRICS."""
+    if metric == "steps_to_goal":
+        steps = table["steps"].to_numpy(zero_copy_only=False).astype(float)
+        return np.where(table["goal"].to_numpy(zero_copy_only=False).astype(bool), steps, np.nan)
+    return table[metric].to_numpy(zero_copy_only=False).astype(float)
+
+
+def run_curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: GroupBy = "robot",
+               count: str = "exploit") -> dict[tuple[str, str, str], dict[str, np.ndarray]]:
     """Per (setting, group, teacher), runs x exploit problems arrays: ``curves`` (the
     metric's moving average over ``window``), ``teachings`` and ``taught_steps`` (used so
     far in the run by the group's robots; NaN in a table without them). The group is ""
@@ -108,16 +131,19 @@ def run_curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: Gro
     ``group_by`` says): each robot of a run is a row, or the robots of one role in a run
     pooled into one.
 
+    ``count="every"`` counts every problem, explore and exploit (the paper's counting; see
+    ``series``) instead of the exploit problems alone.
+
     Every run of one line must have the same number of exploit problems: a point of a
     curve summarises all its runs, never the ones that happen to be long enough. Runs of
     different lengths are an error that names them.
     """
-    values = table[metric].to_numpy(zero_copy_only=False).astype(float)
+    values = metric_values(table, metric)
     nan = np.full(table.num_rows, np.nan)
     effort = {name: table[name].to_numpy(zero_copy_only=False).astype(float) if name in table.column_names else nan
               for name in ("teachings", "taught_steps")}
     out = {}
-    for key, runs in series(table, group_by).items():
+    for key, runs in series(table, group_by, count).items():
         lengths = {run: len(np.unique(problems)) for run, (problems, _) in runs.items()}
         if len(set(lengths.values())) > 1:
             (short, n_short), (long, n_long) = min(lengths.items(), key=lambda i: i[1]), \
@@ -142,7 +168,7 @@ def curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: GroupBy
 
 def summarize(table: pa.Table, metrics: tuple[str, ...] | list[str] = ("steps", "system_error"),
               milestones: tuple[int, ...] | list[int] = MILESTONES, window: int = WINDOW, group_by: GroupBy = "robot",
-              interval: str = "t") -> list[dict]:
+              interval: str = "t", count: str = "exploit") -> list[dict]:
     """One row per (setting, group, teacher, metric, milestone k): the runs, their mean of the
     curve at k with a 95% interval over runs (``interval``: "t", Student-t; or "bootstrap",
     percentile bootstrap), and the teaching effort used up to k (means over runs). One run
@@ -153,7 +179,7 @@ def summarize(table: pa.Table, metrics: tuple[str, ...] | list[str] = ("steps", 
 
     rows = []
     for metric in metrics:
-        for (setting, group, teacher), found in run_curves(table, metric, window, group_by).items():
+        for (setting, group, teacher), found in run_curves(table, metric, window, group_by, count).items():
             line = found["curves"]
             for k in milestones:
                 if k > line.shape[1]:
@@ -194,7 +220,7 @@ INTERVAL_NAMES = {"t": "Student-t", "bootstrap": "bootstrap"}
 
 
 def format_summary(rows: list[dict], interval: str = "t", digits: int = 2, goal: str = "",
-                   effort: bool = False) -> str:
+                   effort: bool = False, count: str = "exploit") -> str:
     """The summary as text: per setting and metric, a line per teacher (and group) with
     milestones across; ``goal`` ("lower is better") heads each metric, and ``effort`` adds
     the teaching effort used up to the last milestone."""
@@ -205,8 +231,9 @@ def format_summary(rows: list[dict], interval: str = "t", digits: int = 2, goal:
     for setting in dict.fromkeys(r["setting"] for r in rows):
         for metric in dict.fromkeys(r["metric"] for r in rows if r["setting"] == setting):
             fmt = f"{{:.{max(digits, 4) if metric == 'system_error' else digits}f}}"
+            problems = "exploit problems" if count == "exploit" else "problems, explore and exploit,"
             head = (f"{setting + ': ' if setting else ''}{metric} ({goal + '; ' if goal else ''}at k: the mean over "
-                    f"exploit problems k-{WINDOW - 1}..k, 1..k for k < {WINDOW}; 95% {INTERVAL_NAMES[interval]} "
+                    f"{problems} k-{WINDOW - 1}..k, 1..k for k < {WINDOW}; 95% {INTERVAL_NAMES[interval]} "
                     "interval over runs")
             head += f"; teaching effort: the mean used up to k={max(milestones)})" if effort else ")"
             lines.append(head)
