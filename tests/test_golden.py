@@ -32,14 +32,15 @@ DATA = json.loads(PATH.read_text())
 RUNS = [name for name, entry in DATA.items() if isinstance(entry, dict) and "columns" in entry]
 
 # The learner's choices that came after the data was taken, set as they were then: exact ties,
-# taught steps crediting their action set, no protection of taught rules (Woods2's defaults
-# changed with the teaching study; the robot tasks keep these).
+# taught steps crediting their action set, no protection of taught rules, and the paper's
+# trigger (Woods2's defaults changed with the teaching study; the robot tasks keep these).
 OLD_WOODS2 = {"tie_tolerance": 0.0, "taught_credit": "action_set", "protect_taught": False}
 # What the data holds: runs of both tasks, ...
 TAKEN_RUNS = {
-    "woods2-none": RunSpec("woods2", "none", seed=5, problems=40, xcs=OLD_WOODS2),
-    "woods2-oracle": RunSpec("woods2", "oracle", seed=6, problems=40, xcs=OLD_WOODS2),
-    "woods2-noisy": RunSpec("woods2", "noisy:0.2", seed=7, problems=40, covering="similar", xcs=OLD_WOODS2),
+    "woods2-none": RunSpec("woods2", "none", seed=5, problems=40, trigger="paper", xcs=OLD_WOODS2),
+    "woods2-oracle": RunSpec("woods2", "oracle", seed=6, problems=40, trigger="paper", xcs=OLD_WOODS2),
+    "woods2-noisy": RunSpec("woods2", "noisy:0.2", seed=7, problems=40, covering="similar", trigger="paper",
+                            xcs=OLD_WOODS2),
     "woods2-sparse-any": RunSpec("woods2", "sparse:2", seed=8, problems=30, trigger="any", teachings=20,
                                  xcs=OLD_WOODS2),
     "wall_follow-teacher": RunSpec("wall_follow", "wall_follower", seed=1, problems=3, teachings=20,

@@ -366,3 +366,28 @@ def test_woods2_runs_with_the_new_defaults_are_repeatable_and_spend_teachings():
     old = run(RunSpec("woods2", "oracle", seed=3, problems=15, trigger="paper",
                       xcs={"tie_tolerance": 0.0, "taught_credit": "action_set", "protect_taught": False}))
     assert old.columns != first.columns
+
+
+# -- ga_in_teaching ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("ga_in_teaching", [True, False])
+def test_without_ga_in_teaching_no_child_is_bred_from_a_taught_step(ga_in_teaching):
+    """theta_GA = 0: every learning step may run the GA, whose two children (here copies of the
+    taught rule, so each adds one numerosity) grow the population; a taught step's set runs it
+    only with ga_in_teaching, and the learner's own steps run it either way."""
+    xcs = make(theta_GA=0, p_explr=0.0, ga_in_teaching=ga_in_teaching)  # its own step: the taught action
+    bits = np.array([1, 0, 1, 1], dtype=np.uint8)
+    for _ in range(5):
+        xcs.teach(bits, 1)
+        xcs.reward(1000.0, terminal=True)
+    assert (xcs.pop.micro_size > 5) == ga_in_teaching  # five teachings: numerosity 5 without the GA
+    before = xcs.pop.micro_size
+    xcs.act(bits, explore=True)  # covers the two other actions, takes the taught one
+    xcs.reward(0.0, terminal=True)
+    assert xcs.pop.micro_size == before + 2 + 2  # the covering rules, and the GA's two children
+
+
+def test_ga_in_teaching_must_be_a_boolean():
+    with pytest.raises(ConfigError, match="ga_in_teaching"):
+        XCSConfig(ga_in_teaching="no")

@@ -67,6 +67,9 @@ class XCSConfig:
     - ``protect_taught``: a taught rule is not deleted while its experience is at most
       theta_del, the experience after which deletion trusts a rule's fitness (the default
       False deletes it like any rule).
+    - ``ga_in_teaching``: whether the GA runs in a taught step's action set (default True,
+      as in any step); False leaves the GA to the learner's own steps, so that no child is
+      bred from the teacher's moves alone.
     """
 
     N: int = 800  # maximum population size, in microclassifiers
@@ -101,6 +104,7 @@ class XCSConfig:
     tie_tolerance: float = 1e-9  # predictions this close to the best (relative) are ties (see the docstring)
     taught_credit: str = "action_set"  # a taught step credits its action set, or the taught rule alone
     protect_taught: bool = False  # taught rules kept until their experience exceeds theta_del
+    ga_in_teaching: bool = True  # the GA runs in taught steps' action sets too
 
     def __post_init__(self) -> None:
         for name in _NUMBERS:
@@ -109,7 +113,8 @@ class XCSConfig:
                 raise ConfigError(f"XCSConfig.{name}={value!r} is not a number: give a number")
             if not math.isfinite(value):
                 raise ConfigError(f"XCSConfig.{name}={value!r} is not finite: give a finite number")
-        for name in ("doGASubsumption", "doActionSetSubsumption", "cover_without_learning", "protect_taught"):
+        for name in ("doGASubsumption", "doActionSetSubsumption", "cover_without_learning", "protect_taught",
+                     "ga_in_teaching"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"XCSConfig.{name}={getattr(self, name)!r} is invalid: use true or false")
 

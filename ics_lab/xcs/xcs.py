@@ -131,6 +131,7 @@ class XCS:
         # [A]-1 awaiting its payoff: action set and its ids, match set and its ids, input,
         # population version, reward.
         self._previous: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int, int, float] | None = None
+        self._taught_ids: np.ndarray | None = None  # the ids of the last taught step's action set (ga_in_teaching)
         self._max_pa = 0.0
         self._no_advocate = np.full(self.n_actions, np.nan)  # a prediction array before division
         self._encode_cache: dict[tuple, tuple[int, np.ndarray]] = {}
@@ -272,6 +273,8 @@ class XCS:
             step = self.last
             keep = step.action_set[step.ids == taught_id] if alive else step.action_set[:0]
             self.last = dataclasses.replace(step, action_set=keep, ids=self.pop.id[keep])
+        if not self.config.ga_in_teaching:  # _learn knows this step's action set by its ids array
+            self._taught_ids = self.last.ids
         return slot if alive else -1
 
     def reward(self, r: float, terminal: bool) -> None:
@@ -374,7 +377,8 @@ class XCS:
         if action_set.size == 0:
             return
         self._update_set(action_set, payoff)
-        self._run_ga(action_set, match_set, state)
+        if ids is not self._taught_ids:  # a taught step's action set runs no GA without ga_in_teaching
+            self._run_ga(action_set, match_set, state)
 
     def _generate_match_set(self, state: int, words: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """GENERATE MATCH SET with covering: the match set's slots and their actions."""
