@@ -130,6 +130,69 @@ def test_summary_and_tests_of_a_hand_made_table():
     assert f"{row['mean']:.3f} [{row['ci_low']:.3f}, {row['ci_high']:.3f}]" in text
 
 
+def test_difference_interval_by_hand():
+    from ics_lab.experiments.stats import difference_interval
+
+    a, b = [1.00, 1.01, 1.02, 1.03, 1.04], [2.00, 2.01, 2.02, 2.03, 2.04]
+    difference, low, high = difference_interval(a, b)
+    assert difference == pytest.approx(-1.0)
+    assert -1.04 <= low < difference < high <= -0.96  # a resampled mean stays within its sample's range
+    assert difference_interval(a, b) == (difference, low, high)  # deterministic
+    assert difference_interval([3.0, 3.0], [1.0, 1.0]) == (2.0, 2.0, 2.0)  # nothing varies
+    nan = difference_interval([1.0], [2.0, 3.0])
+    assert nan[0] == -1.5 and np.isnan(nan[1]) and np.isnan(nan[2])  # one run: no interval
+    x = np.random.default_rng(2).normal(0, 1, 60)
+    _, low, high = difference_interval(x[:30], x[30:])
+    assert low < 0 < high  # two samples of one distribution
+
+
+def test_the_tests_carry_the_difference_of_the_means_and_the_text_prints_it():
+    from ics_lab.experiments.compare import format_comparison, pairwise_tests
+    from ics_lab.experiments.summary import summarize
+
+    table = _hand_table()
+    (row,) = pairwise_tests(table, "steps", (60,), lower_is_better=True)
+    assert row["difference"] == pytest.approx(-1.0) and row["diff_low"] < -1.0 < row["diff_high"]
+    text = format_comparison(summarize(table, ("steps",), (60,), interval="bootstrap"), [row], "steps", True)
+    assert "difference of the means, a - b" in text
+    assert f"{row['difference']:+.3f} [{row['diff_low']:+.3f}, {row['diff_high']:+.3f}]" in text
+
+
+def test_every_problem_counts_explore_and_exploit_in_the_order_they_ran():
+    from ics_lab.experiments.summary import run_curves, summarize
+
+    table = _hand_table()  # x = the problem number in both the explore and the exploit row
+    exploit = run_curves(table, "x")[("", "", "a")]["curves"]
+    every = run_curves(table, "x", count="every")[("", "", "a")]["curves"]
+    assert exploit.shape == (5, 60) and every.shape == (5, 120)
+    assert every[0, 1] == 1.0 and every[0, 9] == 3.0  # problems 1-10 of both modes: x = 1,1,2,2,..,5,5
+    assert exploit[0, 9] == 5.5
+    rows = summarize(table, ("x",), (100,), count="every")
+    assert rows[0]["mean"] == pytest.approx(np.mean(np.repeat(np.arange(1, 61), 2)[50:100]))
+    with pytest.raises(ConfigError, match="count 'all'"):
+        run_curves(table, "x", count="all")
+
+
+def test_stuck_problems_are_counted_apart_by_steps_to_goal():
+    import pyarrow as pa
+
+    from ics_lab.experiments.summary import metric_values
+
+    table = pa.table({"steps": [3, 50, 2, 50], "goal": [True, False, True, False]})
+    values = metric_values(table, "steps_to_goal")
+    assert values[[0, 2]].tolist() == [3.0, 2.0] and np.isnan(values[[1, 3]]).all()
+    assert metric_values(table, "goal").tolist() == [1.0, 0.0, 1.0, 0.0]
+
+
+def test_compare_prints_another_metric_and_the_papers_counting(small_sweep):
+    out, _ = small_sweep
+    goal = compare(SMALL, out, workers=1, quiet=True, metric="goal")  # the runs are kept: no run again
+    assert goal.startswith("goal (higher is better") and "0 computed now" in goal
+    every = compare(SMALL, out, workers=1, quiet=True, count="every", milestones=[60])
+    assert "the mean over problems, explore and exploit," in every and "k=60" in every
+    compare(SMALL, out, workers=1, quiet=True)  # the tables as the other tests read them
+
+
 # -- sweeps ------------------------------------------------------------------------------
 
 
@@ -340,6 +403,9 @@ def test_progress_line_names_done_running_left(tmp_path):
     (["--teachers", "none", "--ray-address", "auto"], "--ray-address needs --backend ray"),
     (["--teachers", "none", "--record", "--image-interval", "x"], "--image-interval: 'x' is invalid"),
     (["--teachers", "none", "--image-interval", "5"], "--image-interval 5 needs --record"),
+    (["--teachers", "none", "--metric", "stepz"], "--metric 'stepz'"),
+    (["--teachers", "none", "--count", "every", "--milestones", "11"], "--milestones 11: a milestone is a problem"),
+    (["--teachers", "none", "--count", "all"], "--count: invalid choice"),
 ])
 def test_cli_bad_input(tmp_path, args, needle):
     proc = _cli("compare", "woods2", "--problems", "5", *args, "--out", str(tmp_path / "out"))
