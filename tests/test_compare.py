@@ -354,6 +354,27 @@ def test_a_dead_worker_fails_its_runs_not_the_sweep(tmp_path):
     assert again.returncode == 0 and f"{kept} already finished" in again.stderr, again.stderr
 
 
+def test_workers_of_a_killed_sweep_end_quietly(tmp_path):
+    """SIGTERM (a kill, not Ctrl-C) ends the sweep at once; each worker finishes its run, finds
+    no one to hand it to, and ends without a traceback; the stderr pipe closes when the last
+    worker has gone."""
+    args = ["compare", "woods2", "--teachers", "none,oracle", "--seeds", "4", "--problems", "300", "--workers", "2",
+            "--out", str(tmp_path)]
+    proc = subprocess.Popen([sys.executable, "-m", "ics_lab.cli", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    deadline = time.time() + 120
+    while time.time() < deadline and not list((tmp_path / "runs").glob("*/run.json")):
+        time.sleep(0.02)
+    workers = _workers_of(proc.pid)
+    assert workers, "the sweep should be running on worker processes"
+    proc.terminate()
+    _, stderr = proc.communicate(timeout=120)  # returns once every worker has closed the pipe
+    assert proc.returncode == -signal.SIGTERM
+    assert "Traceback" not in stderr and "BrokenPipeError" not in stderr, stderr
+    assert not any(Path(f"/proc/{w}").exists() and b"spawn_main" in Path(f"/proc/{w}/cmdline").read_bytes()
+                   for w in workers)
+
+
 def test_a_failed_run_is_reported_and_redone(tmp_path, monkeypatch):
     import ics_lab.experiments.backends as backends
 

@@ -64,12 +64,21 @@ def _worker(connection: Any, scratch: str) -> None:
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     while True:
-        job = connection.recv()
+        try:
+            job = connection.recv()
+        except (EOFError, ConnectionResetError):  # the sweep is gone (killed): no more jobs
+            return
         if job is None:
             return
         try:
-            connection.send((execute(job, scratch), None))
+            reply = (execute(job, scratch), None)
         except Exception as exc:  # noqa: BLE001 - reported to the sweep
+            reply = (None, error_text(exc))
+        try:
+            connection.send(reply)
+        except (BrokenPipeError, ConnectionResetError):  # the sweep is gone (killed): no one to hand the run to
+            return
+        except Exception as exc:  # noqa: BLE001 - a result that cannot be sent is reported as the run's error
             connection.send((None, error_text(exc)))
 
 
