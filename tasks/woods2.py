@@ -120,8 +120,9 @@ class Woods2(Task):
                     "chi": 0.8, "mu": 0.04, "P_hash": 0.33, "p_explr": 1.0,
                     "doActionSetSubsumption": False,
                     # Teaching that lasts (measured: the README's teaching table): a taught step pays
-                    # the taught rule alone, and taught rules stay until they have been tried.
-                    "taught_credit": "rule", "protect_taught": True}
+                    # the taught rule alone, taught rules stay until they have been tried, and the GA
+                    # does not copy them (their copies held room the general rules needed).
+                    "taught_credit": "rule", "protect_taught": True, "breed_taught": False}
     # The teacher teaches from the first step while its budget lasts: with exploit steps that cover
     # (--xcs cover_without_learning=true) the paper's timing skips every state an exploit step
     # covered; without them the two teach alike (tests/test_ics.py).

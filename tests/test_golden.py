@@ -34,7 +34,7 @@ RUNS = [name for name, entry in DATA.items() if isinstance(entry, dict) and "col
 # The learner's choices that came after the data was taken, set as they were then: exact ties,
 # taught steps crediting their action set, no protection of taught rules, and the paper's
 # trigger (Woods2's defaults changed with the teaching study; the robot tasks keep these).
-OLD_WOODS2 = {"tie_tolerance": 0.0, "taught_credit": "action_set", "protect_taught": False}
+OLD_WOODS2 = {"tie_tolerance": 0.0, "taught_credit": "action_set", "protect_taught": False, "breed_taught": True}
 # What the data holds: runs of both tasks, ...
 TAKEN_RUNS = {
     "woods2-none": RunSpec("woods2", "none", seed=5, problems=40, trigger="paper", xcs=OLD_WOODS2),

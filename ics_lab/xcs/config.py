@@ -70,6 +70,13 @@ class XCSConfig:
     - ``ga_in_teaching``: whether the GA runs in a taught step's action set (default True,
       as in any step); False leaves the GA to the learner's own steps, so that no child is
       bred from the teacher's moves alone.
+    - ``breed_taught``: whether taught rules may be GA parents (default True, as any rule).
+      False leaves them out of every GA niche: the GA breeds from the learner's own rules
+      only. A fully specific taught rule is accurate, so it is picked as a parent often, and
+      its unmutated children are copies that join it (numerosity + 1): on Woods2 the taught
+      rules grew from the 84 copies the teacher made to about 177 microclassifiers (22% of
+      N=800) by problem 300, room and fitness the general rules needed (the README's
+      teaching study).
     """
 
     N: int = 800  # maximum population size, in microclassifiers
@@ -105,6 +112,7 @@ class XCSConfig:
     taught_credit: str = "action_set"  # a taught step credits its action set, or the taught rule alone
     protect_taught: bool = False  # taught rules kept until their experience exceeds theta_del
     ga_in_teaching: bool = True  # the GA runs in taught steps' action sets too
+    breed_taught: bool = True  # taught rules may be GA parents
 
     def __post_init__(self) -> None:
         for name in _NUMBERS:
@@ -114,7 +122,7 @@ class XCSConfig:
             if not math.isfinite(value):
                 raise ConfigError(f"XCSConfig.{name}={value!r} is not finite: give a finite number")
         for name in ("doGASubsumption", "doActionSetSubsumption", "cover_without_learning", "protect_taught",
-                     "ga_in_teaching"):
+                     "ga_in_teaching", "breed_taught"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"XCSConfig.{name}={getattr(self, name)!r} is invalid: use true or false")
 

@@ -549,6 +549,8 @@ class XCS:
     def _run_ga(self, action_set: np.ndarray, match_set: np.ndarray, state: int) -> None:
         pop, cfg = self.pop, self.config
         niche = match_set if cfg.ga_niche == "match" else action_set
+        if not cfg.breed_taught:  # the GA breeds from the learner's own rules only
+            niche = niche[pop.origin[niche] != _TAUGHT]
         if cfg.doActionSetSubsumption:  # subsumption may have emptied slots of the niche
             niche = niche[pop.alive[niche]]
         if niche.size == 0:
