@@ -1,6 +1,7 @@
 """Teaching that lasts, the learner's part: ties within XCSConfig.tie_tolerance, a taught
 step crediting the taught rule alone (taught_credit="rule"), taught rules protected from
-deletion until they have been tried (protect_taught), and the task's teaching defaults
+deletion until they have been tried (protect_taught), taught rules left out of the GA's
+niches (breed_taught), and the task's teaching defaults
 (Task.teaching_defaults, RunSpec.trigger None).
 
 Conventions as in tests/test_xcs_algorithm.py: character i of a condition string (and of
@@ -20,6 +21,7 @@ from ics_lab.mining.agreement import greedy_action, greedy_actions
 from ics_lab.plugins import load_task
 from ics_lab.task import Task
 from ics_lab.xcs import XCS, XCSConfig, text_to_condition
+from ics_lab.xcs.population import ORIGIN_CODE
 
 QUIET = dict(theta_GA=1e9, doActionSetSubsumption=False, doGASubsumption=False)
 
@@ -328,11 +330,12 @@ def test_the_tasks_xcs_defaults_for_teaching_that_lasts():
     woods2 = load_task("woods2")
     assert woods2.teaching_defaults == {"trigger": "any"}
     assert woods2.xcs_defaults["taught_credit"] == "rule" and woods2.xcs_defaults["protect_taught"] is True
+    assert woods2.xcs_defaults["breed_taught"] is False
     assert "tie_tolerance" not in woods2.xcs_defaults  # Woods2 keeps the default tolerance
     for name in ("wall_follow", "soccer"):  # the robot tasks compare exactly, as their figures were measured
         defaults = load_task(name).xcs_defaults
         assert defaults["tie_tolerance"] == 0.0, name
-        assert "taught_credit" not in defaults and "protect_taught" not in defaults, name
+        assert not {"taught_credit", "protect_taught", "breed_taught"} & set(defaults), name
 
 
 def test_ics_lab_tasks_prints_a_tasks_teaching_defaults(capsys):
@@ -361,10 +364,12 @@ def test_woods2_runs_with_the_new_defaults_are_repeatable_and_spend_teachings():
     assert first.columns["teachings"][-1] > 0
     assert first.spec.trigger == "any"
     config = first.learners[0].config
-    assert (config.tie_tolerance, config.taught_credit, config.protect_taught) == (1e-9, "rule", True)
+    assert (config.tie_tolerance, config.taught_credit, config.protect_taught, config.breed_taught) == (
+        1e-9, "rule", True, False)
     # The defaults matter: the old choices give another run.
     old = run(RunSpec("woods2", "oracle", seed=3, problems=15, trigger="paper",
-                      xcs={"tie_tolerance": 0.0, "taught_credit": "action_set", "protect_taught": False}))
+                      xcs={"tie_tolerance": 0.0, "taught_credit": "action_set", "protect_taught": False,
+                           "breed_taught": True}))
     assert old.columns != first.columns
 
 
@@ -391,3 +396,66 @@ def test_without_ga_in_teaching_no_child_is_bred_from_a_taught_step(ga_in_teachi
 def test_ga_in_teaching_must_be_a_boolean():
     with pytest.raises(ConfigError, match="ga_in_teaching"):
         XCSConfig(ga_in_teaching="no")
+
+
+# -- breed_taught ------------------------------------------------------------------------------
+
+
+def niche_with_a_taught_rule(breed_taught: bool, seed: int = 0) -> tuple[XCS, int, int]:
+    """An input whose action 1 has a taught rule (specific, fit) and one of the learner's own
+    (general, barely fit); theta_GA = 0 and no crossover or mutation, so that each GA run adds
+    two copies of its parents, and greedy steps take action 1 (the other actions cover at p_I)."""
+    xcs = make(theta_GA=0, chi=0.0, mu=0.0, p_explr=0.0, breed_taught=breed_taught, seed=seed)
+    taught = add(xcs, "1011", 1, prediction=1000.0, fitness=0.99, experience=30, origin="taught")
+    own = add(xcs, "1###", 1, prediction=1000.0, fitness=0.01, experience=30)
+    return xcs, taught, own
+
+
+def explore_steps(xcs: XCS, x: np.ndarray, times: int) -> None:
+    for _ in range(times):
+        xcs.act(x, explore=True)
+        xcs.reward(1000.0, terminal=True)
+
+
+def test_taught_rules_are_bred_by_default():
+    assert XCSConfig().breed_taught is True
+
+
+def test_a_fit_taught_rule_is_the_gas_usual_parent_and_its_copies_join_it():
+    xcs, taught, own = niche_with_a_taught_rule(breed_taught=True)
+    explore_steps(xcs, bits("1011"), 10)
+    assert xcs.pop.numerosity[taught] > 10  # most of the 20 children were copies of the taught rule
+
+
+def test_without_breed_taught_the_ga_breeds_from_the_learners_own_rules_only():
+    xcs, taught, own = niche_with_a_taught_rule(breed_taught=False)
+    explore_steps(xcs, bits("1011"), 10)
+    assert xcs.pop.numerosity[taught] == 1  # never a parent, so no copy joined it
+    assert xcs.pop.numerosity[own] == 1 + 2 * 10  # each GA run: two copies of the own rule
+
+
+def test_without_breed_taught_a_niche_of_taught_rules_alone_runs_no_ga():
+    xcs = make(theta_GA=0, chi=0.0, mu=0.0, p_explr=0.0, breed_taught=False)
+    taught = add(xcs, "1011", 1, prediction=1000.0, fitness=0.99, experience=30, origin="taught")
+    for action in (0, 2):  # the other actions are there, so that no step covers
+        add(xcs, "1011", action, prediction=0.0)
+    explore_steps(xcs, bits("1011"), 5)
+    assert xcs.pop.micro_size == 3 and xcs.pop.numerosity[taught] == 1
+
+
+def test_breed_taught_must_be_a_boolean():
+    with pytest.raises(ConfigError, match="breed_taught"):
+        XCSConfig(breed_taught=1)
+
+
+@pytest.mark.parametrize("breed_taught", [True, False])
+def test_on_woods2_unbred_taught_rules_hold_no_more_than_the_teachers_copies(breed_taught):
+    """The mechanism the default is for: bred, the taught rules' numerosity grows past the
+    copies the teacher made (the GA's unmutated children join them); unbred, it cannot."""
+    result = run(RunSpec("woods2", "oracle", seed=3, problems=150, xcs={"breed_taught": breed_taught}))
+    pop = result.learners[0].pop
+    slots = pop.slots()
+    taught = int(pop.numerosity[slots][pop.origin[slots] == ORIGIN_CODE["taught"]].sum())
+    taught_steps = result.columns["taught_steps"][-1]
+    assert taught_steps > 50
+    assert (taught > taught_steps) == breed_taught
