@@ -459,3 +459,14 @@ def test_on_woods2_unbred_taught_rules_hold_no_more_than_the_teachers_copies(bre
     taught_steps = result.columns["taught_steps"][-1]
     assert taught_steps > 50
     assert (taught > taught_steps) == breed_taught
+
+
+def test_with_rule_credit_and_unbred_taught_rules_the_ga_in_taught_steps_changes_nothing():
+    """A taught step's action set is then the taught rule alone, which is no parent: the GA has
+    nothing to breed from there, so ga_in_teaching gives the same run (as the README says).
+    Bred, the taught rule is a parent and the option matters."""
+    def columns(**xcs):
+        return run(RunSpec("woods2", "oracle", seed=3, problems=60, xcs=xcs)).columns
+
+    assert columns(ga_in_teaching=False) == columns(ga_in_teaching=True)
+    assert columns(ga_in_teaching=False, breed_taught=True) != columns(ga_in_teaching=True, breed_taught=True)
