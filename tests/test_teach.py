@@ -26,7 +26,7 @@ import pytest
 
 from ics_lab.errors import ConfigError, FileFormatError, IcsLabError
 from ics_lab.experiments.run import RunSpec, load_population, run
-from ics_lab.experiments.teach import TeachSettings, teach
+from ics_lab.experiments.teach import TeachSettings, _rule_text, teach
 from ics_lab.experiments.teaching_log import read_session
 from ics_lab.ics.interactive import InteractiveSession
 from ics_lab.plugins import parse_teacher
@@ -675,3 +675,15 @@ def test_the_files_of_teacher_parameters_are_named_per_robot():
     assert teacher_inputs(f"replay:{here}") == {"teacher.session": here}
     assert teacher_inputs(f"none+replay:{here}") == {"teacher.1.session": here}
     assert teacher_inputs(f"robot1=replay:{here}+robot0=none") == {"teacher.robot1.session": here}
+
+
+def test_the_last_taught_rule_keeps_its_action_in_view_when_the_line_is_short():
+    """A terminal's status line is cut at its width: a long condition gives way, the action stays."""
+    names = tuple(f"ir_{i}<0.09" for i in range(12))
+    bits = np.ones(12, dtype=np.uint8)
+    full = _rule_text(bits, 1, names, ("forward", "veer_left"))
+    assert full == ", ".join(names) + " -> veer_left"
+    short = _rule_text(bits, 1, names, ("forward", "veer_left"), limit=40)
+    assert len(short) <= 40 and short.endswith("… -> veer_left") and short.startswith("ir_0<0.09, ir_1<0.09")
+    assert _rule_text(bits, 1, names, ("forward", "veer_left"), limit=len(full)) == full  # it fits: left whole
+    assert _rule_text(np.zeros(12, dtype=np.uint8), 0, names, ("forward", "veer_left"), limit=40) == "no bit set -> forward"

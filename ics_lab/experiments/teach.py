@@ -129,9 +129,15 @@ def _teachers_text(names: list[str], person: int, person_text: str, others: str)
     return "+".join(f"{n}={person_text if k == person else given[n]}" for k, n in enumerate(names))
 
 
-def _rule_text(bits: np.ndarray, action: int, bit_names: tuple[str, ...], action_names: tuple[str, ...]) -> str:
+def _rule_text(bits: np.ndarray, action: int, bit_names: tuple[str, ...], action_names: tuple[str, ...],
+               limit: int | None = None) -> str:
+    """The taught rule as its set bits -> action; within ``limit`` characters, the bits give way
+    first (cut with an ellipsis), so that the action stays in view."""
     ones = [name for name, b in zip(bit_names, bits.tolist()) if b]
-    return f"{', '.join(ones) if ones else 'no bit set'} -> {action_names[action]}"
+    condition, tail = (", ".join(ones) if ones else "no bit set"), f" -> {action_names[action]}"
+    if limit is not None and len(condition) + len(tail) > limit:
+        condition = condition[:max(limit - len(tail) - 1, 0)].rstrip(", ") + "…"
+    return condition + tail
 
 
 class StatusLine:
@@ -280,13 +286,17 @@ def _session(spec: RunSpec, task: Any, sessions: list, teacher_texts: list[str],
                  f"episode {state['problem']} step {driver.clock.step}", f"teachings {session.teachings}"]
         if action is not None and not state["paused"]:
             parts.append(f"{robot.action_names[action]} by {who}")
-        if session.last_taught is not None:
-            parts.append("last taught: " + _rule_text(*session.last_taught, robot.bit_names, robot.action_names))
+        after = []
         if session.alarm:
-            parts.append("ALARM " + session.alarm.removeprefix("proximity alarm: "))
+            after.append("ALARM " + session.alarm.removeprefix("proximity alarm: "))
         if state["paused"]:
-            parts.append("p resumes, x quits")
-        status.show(mode + (" alarm" if session.alarm else ""), " | ".join(parts))  # elsewhere: a line per change
+            after.append("p resumes, x quits")
+        if session.last_taught is not None:  # on a terminal the rule gets the room the rest leaves
+            label = "last taught: "
+            room = status.width() - len(" | ".join(parts + after)) - len(" | " + label) if status.tty else None
+            parts.append(label + _rule_text(*session.last_taught, robot.bit_names, robot.action_names,
+                                            None if room is None else max(room, 20)))
+        status.show(mode + (" alarm" if session.alarm else ""), " | ".join(parts + after))  # elsewhere: a line per change
 
     def command(name: str) -> None:
         if name == "quit":
