@@ -496,3 +496,36 @@ def test_held_out_seeds_are_a_range(tmp_path, capsys):
         assert main(["compare", "woods2", "--teachers", "none", "--seeds", bad, "--out", str(tmp_path / "bad")]) == 2
         assert f"--seeds {bad!r} is invalid" in capsys.readouterr().err
     assert not (tmp_path / "bad").exists()
+
+
+def test_ratio_interval_by_hand():
+    from ics_lab.experiments.stats import ratio_interval
+
+    a, b = [1.00, 1.01, 1.02, 1.03, 1.04], [2.00, 2.01, 2.02, 2.03, 2.04]
+    ratio, low, high = ratio_interval(a, b)
+    assert ratio == pytest.approx(1.02 / 2.02)
+    assert 1.00 / 2.04 <= low < ratio < high <= 1.04 / 2.00  # resampled means stay within their samples' ranges
+    assert ratio_interval(a, b) == (ratio, low, high)  # deterministic
+    assert ratio_interval([3.0, 3.0], [1.5, 1.5]) == (2.0, 2.0, 2.0)  # nothing varies
+    one = ratio_interval([1.0], [2.0, 4.0])
+    assert one[0] == pytest.approx(1 / 3) and np.isnan(one[1]) and np.isnan(one[2])  # one run: no interval
+    for a_bad, b_bad in (([-1.0, 2.0], [1.0, 2.0]), ([1.0, 2.0], [0.0, 2.0])):  # not a share of a positive mean
+        assert all(np.isnan(ratio_interval(a_bad, b_bad)))
+    x = np.random.default_rng(2).uniform(1, 3, 60)
+    _, low, high = ratio_interval(x[:30], x[30:])
+    assert low < 1 < high  # two samples of one distribution
+
+
+def test_the_tests_carry_the_ratio_of_the_means_and_the_text_prints_it_where_it_means_something():
+    from ics_lab.experiments.compare import format_comparison, pairwise_tests
+    from ics_lab.experiments.summary import summarize
+
+    table = _hand_table()
+    (row,) = pairwise_tests(table, "steps", (60,), lower_is_better=True)
+    assert row["ratio_low"] < row["ratio"] < row["ratio_high"]
+    text = format_comparison(summarize(table, ("steps",), (60,), interval="bootstrap"), [row], "steps", True)
+    assert "ratio of the means, a / b" in text
+    assert f"{row['ratio']:.3f} [{row['ratio_low']:.3f}, {row['ratio_high']:.3f}]" in text
+    negative = {**row, "ratio": float("nan"), "ratio_low": float("nan"), "ratio_high": float("nan")}
+    text = format_comparison(summarize(table, ("steps",), (60,), interval="bootstrap"), [negative], "steps", True)
+    assert "ratio of the means" not in text and "difference of the means" in text

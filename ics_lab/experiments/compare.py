@@ -7,7 +7,9 @@
   interval, and the teaching effort the runs used up to k (teachings and taught steps, means).
 - ``tests``: per setting and milestone, every pair of teachers compared on the main
   metric by a two-sided Mann-Whitney U test, with the common-language effect size
-  P(a > b), the rank-biserial correlation, and Holm-adjusted p-values.
+  P(a > b), the rank-biserial correlation, and Holm-adjusted p-values; and the
+  difference (a - b) and the ratio (a / b) of the two means, each with its 95%
+  bootstrap interval (the ratio only for a metric that is never negative).
 - ``curves.png`` (learning curves with 95% t-interval bands) and ``effort.png`` (the
   main metric against the teaching effort, one point per run).
 """
@@ -25,7 +27,7 @@ from ics_lab.errors import ConfigError, UnknownNameError, did_you_mean
 from ics_lab.experiments.grid import option_values
 from ics_lab.experiments.plots import plot_curves, plot_effort
 from ics_lab.experiments.results import read_table, to_arrow, write_table
-from ics_lab.experiments.stats import difference_interval, holm, mann_whitney
+from ics_lab.experiments.stats import difference_interval, holm, mann_whitney, ratio_interval
 from ics_lab.experiments.summary import COUNTS, GroupBy, format_summary, milestones_for, run_curves, summarize
 from ics_lab.experiments.sweep import Sweep, SweepResult, execute_sweep
 from ics_lab.plugins import load_task
@@ -55,8 +57,9 @@ def collect(out: Path, sweep: Sweep) -> pa.Table:
 def pairwise_tests(table: pa.Table, metric: str, milestones: list[int] | tuple[int, ...], lower_is_better: bool,
                    group_by: GroupBy = "robot", count: str = "exploit") -> list[dict]:
     """Every pair of teachers, per setting and group (robot or role) and milestone: a family of
-    tests, Holm-adjusted, and the difference of their means with its bootstrap interval;
-    robots are never tested against each other."""
+    tests, Holm-adjusted, and the difference and the ratio of their means, each with its
+    bootstrap interval (the ratio NaN where a value is negative, or b's is 0); robots are
+    never tested against each other."""
     found = run_curves(table, metric, group_by=group_by, count=count)
     rows = []
     for setting, group in dict.fromkeys((s, g) for s, g, _ in found):
@@ -69,8 +72,10 @@ def pairwise_tests(table: pa.Table, metric: str, milestones: list[int] | tuple[i
                     continue
                 test = mann_whitney(ca[:, k - 1], cb[:, k - 1])
                 difference, low, high = difference_interval(ca[:, k - 1], cb[:, k - 1])
+                ratio, ratio_low, ratio_high = ratio_interval(ca[:, k - 1], cb[:, k - 1])
                 family.append({"setting": setting, "group": group, "metric": metric, "problem": k, "teacher_a": a,
-                               "teacher_b": b, **test, "difference": difference, "diff_low": low, "diff_high": high})
+                               "teacher_b": b, **test, "difference": difference, "diff_low": low, "diff_high": high,
+                               "ratio": ratio, "ratio_low": ratio_low, "ratio_high": ratio_high})
             for row, adjusted in zip(family, holm([r["p"] for r in family])):
                 row["p_holm"] = float(adjusted)
                 better = ""
@@ -85,7 +90,8 @@ def pairwise_tests(table: pa.Table, metric: str, milestones: list[int] | tuple[i
 SUMMARY_COLUMNS = ("setting", "group", "teacher", "metric", "problem", "runs", "mean", "ci_low", "ci_high", "teachings",
                    "taught_steps")
 TEST_COLUMNS = ("setting", "group", "metric", "problem", "teacher_a", "teacher_b", "n_a", "n_b", "median_a", "median_b",
-                "U", "p", "prob_a_greater", "rank_biserial", "p_holm", "better", "difference", "diff_low", "diff_high")
+                "U", "p", "prob_a_greater", "rank_biserial", "p_holm", "better", "difference", "diff_low", "diff_high",
+                "ratio", "ratio_low", "ratio_high")
 
 
 def _rows_table(rows: list[dict], names: tuple[str, ...]) -> pa.Table:
@@ -121,10 +127,14 @@ def format_comparison(summary: list[dict], tests: list[dict], metric: str, lower
             def name(t: dict) -> str:
                 return f"{t['group'] + ': ' if t['group'] else ''}{t['teacher_a']} vs {t['teacher_b']}"
 
-            for cell in (_test_cell, _difference_cell):
+            for cell in (_test_cell, _difference_cell, _ratio_cell):
                 if cell is _difference_cell:
                     lines.append("  difference of the means, a - b, with its 95% bootstrap interval (each "
                                  "teacher's runs resampled on their own):")
+                if cell is _ratio_cell:
+                    if all(t["ratio"] != t["ratio"] for t in pairs):  # a metric that can be negative
+                        continue
+                    lines.append("  ratio of the means, a / b, with its 95% bootstrap interval:")
                 table = []
                 for pair in dict.fromkeys(name(t) for t in pairs):
                     cells = {t["problem"]: t for t in pairs if name(t) == pair}
@@ -151,6 +161,14 @@ def _difference_cell(row: dict | None) -> str:
     if row["diff_low"] != row["diff_low"]:
         return f"{row['difference']:+.3f}"
     return f"{row['difference']:+.3f} [{row['diff_low']:+.3f}, {row['diff_high']:+.3f}]"
+
+
+def _ratio_cell(row: dict | None) -> str:
+    if row is None or row["ratio"] != row["ratio"]:
+        return ""
+    if row["ratio_low"] != row["ratio_low"]:
+        return f"{row['ratio']:.3f}"
+    return f"{row['ratio']:.3f} [{row['ratio_low']:.3f}, {row['ratio_high']:.3f}]"
 
 
 def _test_cell(row: dict | None) -> str:

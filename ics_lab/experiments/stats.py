@@ -1,4 +1,5 @@
-"""Statistics for comparing teachers: bootstrap intervals, Mann-Whitney U with effect sizes, Holm.
+"""Statistics for comparing teachers: bootstrap intervals (of a mean, a difference and a ratio of
+means), Mann-Whitney U with effect sizes, Holm.
 
 Every function is deterministic: the bootstrap draws from its own seeded generator.
 """
@@ -54,6 +55,35 @@ def difference_interval(a: np.ndarray | list[float], b: np.ndarray | list[float]
     result = stats.bootstrap((a, b), statistic, confidence_level=level, n_resamples=resamples, method="percentile",
                              random_state=np.random.default_rng(seed), vectorized=True)
     return difference, float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+def ratio_interval(a: np.ndarray | list[float], b: np.ndarray | list[float], level: float = 0.95,
+                   resamples: int = RESAMPLES, seed: int = 0) -> tuple[float, float, float]:
+    """mean(a) / mean(b) and its percentile-bootstrap interval, each sample resampled on its own
+    (NaNs dropped): "the taught learner takes 0.49 [0.45, 0.53] of the untaught one's steps".
+
+    A ratio of means is read as a share only of quantities that cannot be negative, so it is
+    NaN unless every value of ``a`` is >= 0 and every value of ``b`` > 0 (then no resampled
+    mean of ``b`` is 0). Fewer than two values in a sample give no interval (NaN bounds);
+    two samples of one value each give a zero-width one.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    a, b = a[~np.isnan(a)], b[~np.isnan(b)]
+    if a.size == 0 or b.size == 0 or (a < 0).any() or (b <= 0).any():
+        return float("nan"), float("nan"), float("nan")
+    ratio = float(a.mean() / b.mean())
+    if a.size < 2 or b.size < 2:
+        return ratio, float("nan"), float("nan")
+    if np.all(a == a[0]) and np.all(b == b[0]):
+        return ratio, ratio, ratio
+
+    def statistic(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
+        return x.mean(axis=axis) / y.mean(axis=axis)
+
+    result = stats.bootstrap((a, b), statistic, confidence_level=level, n_resamples=resamples, method="percentile",
+                             random_state=np.random.default_rng(seed), vectorized=True)
+    return ratio, float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
 def mann_whitney(a: np.ndarray | list[float], b: np.ndarray | list[float]) -> dict[str, float]:
