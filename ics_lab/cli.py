@@ -562,14 +562,18 @@ def parser() -> argparse.ArgumentParser:
                    "teaching.error, teaching.fitness, covering, init.rules (initial rules: a file, or none to start empty), "
                    "init.parameters, xcs.NAME, task.NAME")
     c.add_argument("--milestones", default=None, metavar="K1,K2",
-                   help="exploit problems to summarise at (default: 50, 100, 200, 500, 1000, 5000 up to --problems)")
+                   help="exploit problems to summarise at (default: 50, 100, 200, 500, 1000, 5000 up to --problems; "
+                   "with --count every, problems; with --count steps, learning steps)")
     c.add_argument("--metric", default=None, metavar="NAME",
                    help="the metric printed and tested (default: the task's main one, e.g. steps; also goal: the "
                    "share of problems that ended at their goal, not cut at the step limit, and steps_to_goal: the "
                    "steps of those problems alone)")
-    c.add_argument("--count", default="exploit", choices=("exploit", "every"),
-                   help="what k counts: exploit problems (default), or every problem, explore and exploit, in the "
-                   "order they ran (the paper's counting: k=50 is 25 explore and 25 exploit problems)")
+    c.add_argument("--count", default="exploit", choices=("exploit", "every", "steps"),
+                   help="what k counts: exploit problems (default); every problem, explore and exploit, in the "
+                   "order they ran (the paper's counting: k=50 is 25 explore and 25 exploit problems); or steps: "
+                   "learning steps, the steps of explore problems, taught ones included (learners compared at "
+                   "equal experience: k=2000 is the last 50 exploit problems run before the 2000th learning step; "
+                   "default milestones 500, 1000, 2000, 5000, ... as far as every run reaches)")
     c.add_argument("--workers", type=int, default=None, help="parallel runs (default: the number of cores)")
     c.add_argument("--backend", default="local", choices=("local", "ray"),
                    help="local processes (default), or Ray tasks (pip install 'ics-lab[ray]')")

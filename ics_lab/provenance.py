@@ -10,6 +10,10 @@ the shipped tasks, teachers and models), in path order, and over the source of a
 plug-in module a run loaded from outside the package. Editing any of them (even a
 comment) makes another fingerprint: it cannot tell a change of numbers from a change of
 wording, so it says "other code" whenever the code is not byte for byte the same.
+
+The modules that only read finished runs (``READERS``: the command line, the summaries,
+statistics and plots of a sweep) are left out, since no run imports them (a test runs a
+sweep and checks it), so that a new statistic or help text does not redo a sweep's runs.
 """
 
 from __future__ import annotations
@@ -30,6 +34,9 @@ LIBRARIES = ("numpy", "mujoco", "dm-control")  # the numbers of a seed depend on
 
 
 PACKAGES = ("ics_lab", "ics_lab.tasks", "ics_lab.teachers", "ics_lab.models")
+# Modules that read finished runs and that no run imports: not part of the fingerprint.
+READERS = ("ics_lab/cli.py", "ics_lab/experiments/compare.py", "ics_lab/experiments/summary.py",
+           "ics_lab/experiments/stats.py", "ics_lab/experiments/plots.py")
 
 
 def _package_files() -> dict[Path, str]:
@@ -46,11 +53,16 @@ def _package_files() -> dict[Path, str]:
     return files
 
 
+def _fingerprinted_files() -> dict[Path, str]:
+    """The package's source files but the READERS."""
+    return {path: name for path, name in _package_files().items() if name not in READERS}
+
+
 @functools.cache
 def package_fingerprint() -> str:
-    """SHA-256 (hex, first 16 digits) of the package's source files."""
+    """SHA-256 (hex, first 16 digits) of the package's source files (but the READERS)."""
     digest = hashlib.sha256()
-    for path, name in sorted(_package_files().items(), key=lambda item: item[1]):
+    for path, name in sorted(_fingerprinted_files().items(), key=lambda item: item[1]):
         digest.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()[:16]
 

@@ -173,6 +173,67 @@ def test_every_problem_counts_explore_and_exploit_in_the_order_they_ran():
         run_curves(table, "x", count="all")
 
 
+def _learning_steps_table():
+    """Teachers a and b, 2 runs each, 20 problem pairs: a's explore problems take 2 steps (run 1:
+    3), b's 6; exploit problem j takes j steps for a and 10 * j for b; a is taught in its
+    explore problems (one teaching of one step each)."""
+    import pyarrow as pa
+
+    rows = {name: [] for name in ("setting", "teacher", "run_id", "mode", "problem", "steps", "teachings",
+                                  "taught_steps")}
+    for teacher, explore, scale in (("a", 2, 1), ("b", 6, 10)):
+        for run in range(2):
+            for problem in range(1, 21):
+                taught = problem if teacher == "a" else 0
+                for mode, steps in (("explore", explore + (run if teacher == "a" else 0)), ("exploit", scale * problem)):
+                    for name, value in zip(rows, ("", teacher, f"{teacher}{run}", mode, problem, steps, taught,
+                                                  taught)):
+                        rows[name].append(value)
+    return pa.table(rows)
+
+
+def test_learning_steps_compare_learners_at_equal_experience():
+    from ics_lab.experiments.compare import format_comparison, pairwise_tests
+    from ics_lab.experiments.summary import moving_average, run_curves, summarize
+
+    table = _learning_steps_table()
+    found = run_curves(table, "steps", count="steps", window=5)
+    a, b = found[("", "", "a")]["curves"], found[("", "", "b")]["curves"]
+    # a's runs take 40 and 60 learning steps, b's 120: each line ends at its shortest run
+    assert a.shape == (2, 40) and b.shape == (2, 120)
+    # exploit problem j of a's run 0 is run once 2j learning steps are taken (run 1: 3j); a point
+    # is there once every run has run its first exploit problem (step 3)
+    assert np.isnan(a[:, :2]).all() and not np.isnan(a[:, 2:]).any()
+    ma = moving_average(np.arange(1, 21, dtype=float), 5)
+    assert a[0, 2] == ma[0] and a[0, 9] == ma[4] and a[0, 10] == ma[4] and a[0, 39] == ma[19]
+    assert a[1, 8] == ma[2] and a[1, 39] == ma[12]  # 3 steps an explore problem: 13 done by step 39
+    assert b[0, 59] == 10 * ma[9]
+    # the teaching effort at step k is that of the last exploit problem run by then
+    assert found[("", "", "a")]["teachings"][0, 9] == 5 and found[("", "", "a")]["taught_steps"][1, 8] == 3
+    rows = summarize(table, ("steps",), (10, 40), count="steps", window=5)
+    assert [r["mean"] for r in rows if r["teacher"] == "a"] == pytest.approx([(ma[4] + ma[2]) / 2,
+                                                                               (ma[19] + ma[12]) / 2])
+    tests = pairwise_tests(table, "steps", (10, 40), lower_is_better=True, count="steps")
+    text = format_comparison(summarize(table, ("steps",), (10, 40), count="steps", interval="bootstrap"), tests,
+                             "steps", True, count="steps")
+    assert "the last 50 exploit problems run before learning step k" in text and "k=40" in text
+
+
+def test_compare_counts_learning_steps_and_refuses_a_milestone_no_run_reaches(small_sweep):
+    from ics_lab.experiments.results import read_table
+    from ics_lab.experiments.summary import run_curves
+
+    out, _ = small_sweep
+    text = compare(SMALL, out, workers=1, quiet=True, count="steps")  # the runs are kept: no run again
+    assert "0 computed now" in text and "learning step k" in text
+    reach = min(f["curves"].shape[1] for f in run_curves(read_table(out / "results.parquet"), "steps",
+                                                         count="steps").values())
+    assert f"k={max([k for k in (500, 1000, 2000, 5000) if k <= reach] or [reach])}" in text
+    with pytest.raises(ConfigError, match=f"--milestones {reach + 1}: the shortest run took {reach} learning steps"):
+        compare(SMALL, out, workers=1, quiet=True, count="steps", milestones=[reach, reach + 1])
+    compare(SMALL, out, workers=1, quiet=True)  # the tables as the other tests read them
+
+
 def test_stuck_problems_are_counted_apart_by_steps_to_goal():
     import pyarrow as pa
 
@@ -427,6 +488,7 @@ def test_progress_line_names_done_running_left(tmp_path):
     (["--teachers", "none", "--metric", "stepz"], "--metric 'stepz'"),
     (["--teachers", "none", "--count", "every", "--milestones", "11"], "--milestones 11: a milestone is a problem"),
     (["--teachers", "none", "--count", "all"], "--count: invalid choice"),
+    (["--teachers", "none", "--count", "steps", "--milestones", "-5"], "--milestones -5: a milestone is a number"),
 ])
 def test_cli_bad_input(tmp_path, args, needle):
     proc = _cli("compare", "woods2", "--problems", "5", *args, "--out", str(tmp_path / "out"))

@@ -159,6 +159,39 @@ def test_the_fingerprint_changes_with_the_code(tmp_path, monkeypatch):
     assert provenance.code_fingerprint(module) != first != before
 
 
+def test_no_run_imports_the_modules_the_fingerprint_leaves_out(tmp_path):
+    """The READERS (command line, summaries, statistics, plots) are left out of the code
+    fingerprint because a run never uses them: a sweep's runs of every task, one of them
+    recycling rules, run in a fresh process without importing any of them."""
+    from ics_lab import provenance
+    from ics_lab.provenance import READERS
+
+    script = f"""
+import sys
+from pathlib import Path
+from ics_lab.experiments.run import RunSpec, run
+from ics_lab.experiments.sweep import Sweep, execute_sweep
+out = Path({str(tmp_path)!r})
+execute_sweep(Sweep(RunSpec("woods2", problems=3), ("none", "oracle"), 1), out / "sweep", workers=1, quiet=True)
+run(RunSpec("woods2", teacher="oracle", problems=3), out / "first")
+run(RunSpec("woods2", problems=3, init_rules=str(out / "first")))
+run(RunSpec("wall_follow", teacher="wall_follower", problems=1, task_options={{"episode_steps": 20}}))
+run(RunSpec("soccer", teacher="striker", problems=1, task_options={{"episode_steps": 20}}))
+print(" ".join(sorted(name for name in sys.modules if name.startswith("ics_lab"))))
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(ROOT), "MUJOCO_GL": "egl"}, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    loaded = set(done.stdout.split())
+    assert "ics_lab.experiments.run" in loaded and "ics_lab.tasks.soccer" in loaded  # it did run them
+    readers = {name.removesuffix(".py").replace("/", ".") for name in READERS}
+    assert not readers & loaded, f"a run imports {sorted(readers & loaded)}: take it out of READERS"
+    # the fingerprint reads every other source file of the package, and no reader
+    names = set(provenance._fingerprinted_files().values())
+    assert {"ics_lab/xcs/xcs.py", "ics_lab/experiments/run.py", "ics_lab.tasks/woods2.py"} <= names
+    assert not names & set(READERS) and set(READERS) <= set(provenance._package_files().values())
+
+
 def test_a_resumed_sweep_recomputes_the_runs_of_other_code_and_says_so(tmp_path, capsys):
     import io
 

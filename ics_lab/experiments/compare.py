@@ -28,7 +28,8 @@ from ics_lab.experiments.grid import option_values
 from ics_lab.experiments.plots import plot_curves, plot_effort
 from ics_lab.experiments.results import read_table, to_arrow, write_table
 from ics_lab.experiments.stats import difference_interval, holm, mann_whitney, ratio_interval
-from ics_lab.experiments.summary import COUNTS, GroupBy, format_summary, milestones_for, run_curves, summarize
+from ics_lab.experiments.summary import (COUNTS, GroupBy, format_summary, milestones_for, run_curves,
+                                        step_milestones_for, summarize)
 from ics_lab.experiments.sweep import Sweep, SweepResult, execute_sweep
 from ics_lab.plugins import load_task
 
@@ -177,6 +178,23 @@ def _test_cell(row: dict | None) -> str:
     return f"p={row['p_holm']:.2g}{'*' if row['p_holm'] < ALPHA else ' '} A={row['prob_a_greater']:.2f}"
 
 
+def _step_milestones(table: pa.Table, metric: str, milestones: list[int] | None, group_by: GroupBy) -> list[int]:
+    """The learning-step milestones of ``--count steps``: those asked for, or the standard ones,
+    as far as every line reaches (a line ends where its shortest run does); one asked for
+    beyond that is an error (the runs are kept: the same command with other milestones only
+    summarises them)."""
+    reach = min(found["curves"].shape[1] for found in run_curves(table, metric, group_by=group_by,
+                                                                  count="steps").values())
+    if not milestones:
+        return step_milestones_for(reach)
+    bad = [k for k in milestones if k > reach]
+    if bad:
+        raise ConfigError(f"--milestones {bad[0]}: the shortest run took {reach} learning steps, so a milestone of "
+                          f"--count steps is from 1 to {reach} (the runs are kept: run the same command with "
+                          "smaller milestones, or more --problems)")
+    return sorted(set(milestones))
+
+
 def compare(sweep: Sweep, out: Path, *, milestones: list[int] | None = None, workers: int | None = None,
             backend: str = "local", address: str | None = None, force: bool = False, quiet: bool = False,
             stream: TextIO | None = None, metric: str | None = None, count: str = "exploit") -> str:
@@ -186,17 +204,23 @@ def compare(sweep: Sweep, out: Path, *, milestones: list[int] | None = None, wor
     ``metric`` is the one printed and tested (default: the task's main one; the summary holds
     every summary metric and it); ``count="every"`` counts every problem, explore and exploit
     (the paper's counting), in the summary, the tests and the milestones: milestone k is then
-    the k-th problem, up to twice --problems."""
+    the k-th problem, up to twice --problems; ``count="steps"`` counts learning steps (see
+    ``run_curves``), milestones being known only once the runs are done."""
     task_cls = load_task(sweep.base.task)
     if count not in COUNTS:
-        raise ConfigError(f"--count {count!r}: use exploit (exploit problems only, the default) or every (every "
-                          "problem, explore and exploit: the paper's counting)")
-    last = sweep.base.problems * (2 if count == "every" else 1)
-    milestones = sorted(set(milestones or milestones_for(last)))
-    bad = [k for k in milestones if not 1 <= k <= last]
-    if bad:
-        what = "an exploit problem" if count == "exploit" else "a problem (explore and exploit counted)"
-        raise ConfigError(f"--milestones {bad[0]}: a milestone is {what} from 1 to {last}")
+        raise ConfigError(f"--count {count!r}: use exploit (exploit problems only, the default), every (every "
+                          "problem, explore and exploit: the paper's counting) or steps (learning steps)")
+    if count == "steps":  # how far the runs reach is known once they have run
+        bad = [k for k in milestones or [] if k < 1]
+        if bad:
+            raise ConfigError(f"--milestones {bad[0]}: a milestone is a number of learning steps >= 1")
+    else:
+        last = sweep.base.problems * (2 if count == "every" else 1)
+        milestones = sorted(set(milestones or milestones_for(last)))
+        bad = [k for k in milestones if not 1 <= k <= last]
+        if bad:
+            what = "an exploit problem" if count == "exploit" else "a problem (explore and exploit counted)"
+            raise ConfigError(f"--milestones {bad[0]}: a milestone is {what} from 1 to {last}")
     out = Path(out)
     metrics = tuple(task_cls.summary_metrics)
     if metric is None:
@@ -211,13 +235,15 @@ def compare(sweep: Sweep, out: Path, *, milestones: list[int] | None = None, wor
 
     def write(result: SweepResult) -> None:  # while the sweep still holds the folder
         table = collect(out, sweep)
-        written["summary"] = summarize(table, metrics, milestones, group_by=group_by, interval="bootstrap",
-                                       count=count)
-        written["tests"] = pairwise_tests(table, metric, milestones, lower, group_by, count)
+        ks = milestones
+        if count == "steps":
+            ks = _step_milestones(table, metric, milestones, group_by)
+        written["summary"] = summarize(table, metrics, ks, group_by=group_by, interval="bootstrap", count=count)
+        written["tests"] = pairwise_tests(table, metric, ks, lower, group_by, count)
         write_table(_rows_table(written["summary"], SUMMARY_COLUMNS), out / "summary")
         write_table(_rows_table(written["tests"], TEST_COLUMNS), out / "tests")
         plot_curves(table, metric, out / "curves.png", sweep.base.task, group_by=group_by, count=count)
-        plot_effort(table, metric, milestones, out / "effort.png", sweep.base.task, group_by, count)
+        plot_effort(table, metric, ks, out / "effort.png", sweep.base.task, group_by, count)
         write_table(table, out / "results")  # last: the complete table of a complete sweep
 
     result = execute_sweep(sweep, out, workers=workers, backend=backend, address=address, force=force,

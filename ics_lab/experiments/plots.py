@@ -22,7 +22,8 @@ def plot_curves(table: pa.Table, metric: str, path: Path, title: str, *, ylabel:
     ``optimum`` as a dashed line. ``count="every"`` counts every problem (see ``run_curves``)."""
     plt = _pyplot()
     found = run_curves(table, metric, group_by=group_by, count=count)
-    problem = "exploit problem" if count == "exploit" else "problem (explore and exploit)"
+    problem = {"exploit": "exploit problem", "every": "problem (explore and exploit)",
+               "steps": "learning step"}[count]
     settings = list(dict.fromkeys(s for s, _, _ in found))
     limits = [early, None] if early else [None]
     panels = [(setting, limit) for setting in settings for limit in limits]
@@ -45,7 +46,8 @@ def plot_curves(table: pa.Table, metric: str, path: Path, title: str, *, ylabel:
         part = f"first {limit} problems" if limit else ("all problems" if early else "")
         ax.set_title(", ".join(t for t in (setting or ("" if early else "all runs"), part) if t), fontsize=9)
         ax.legend(fontsize=8)
-    fig.suptitle(f"{title}: {ylabel or metric}\n(moving average over {WINDOW} {problem}s; bands: 95% "
+    over = f"{WINDOW} exploit problems" if count == "steps" else f"{WINDOW} {problem}s"
+    fig.suptitle(f"{title}: {ylabel or metric}\n(moving average over {over}; bands: 95% "
                  "t-interval over runs)", fontsize=10)
     _save(plt, fig, path)
 
@@ -55,7 +57,7 @@ def plot_effort(table: pa.Table, metric: str, milestones: list[int], path: Path,
     """Per setting, a panel at the first and at the last milestone: the metric against taught steps."""
     plt = _pyplot()
     found = run_curves(table, metric, group_by=group_by, count=count)
-    problem = "exploit problem" if count == "exploit" else "problem"
+    problem = {"exploit": "exploit problem", "every": "problem", "steps": "learning step"}[count]
     settings = list(dict.fromkeys(s for s, _, _ in found))
     ks = list(dict.fromkeys((min(milestones), max(milestones))))
     panels = [(setting, k) for setting in settings for k in ks]
@@ -73,7 +75,7 @@ def plot_effort(table: pa.Table, metric: str, milestones: list[int], path: Path,
             mean, low, high = bootstrap_interval(y)
             ax.errorbar([x.mean()], [mean], yerr=[[mean - low], [high - mean]] if low == low else None,
                         color=colour, marker="D", capsize=4, label=label(teacher, group))
-        ax.set_xlabel(f"taught steps used up to problem {k}")
+        ax.set_xlabel(f"taught steps used up to {problem} {k}")
         ax.set_ylabel(f"{metric} at {problem} {k}")
         ax.grid(linestyle=":", linewidth=0.6)
         ax.set_title(f"{setting + ', ' if setting else ''}k={k}", fontsize=9)

@@ -70,7 +70,14 @@ def label(teacher: str, group: str) -> str:
     return f"{teacher} {group}" if group else teacher
 
 
-COUNTS = ("exploit", "every")
+COUNTS = ("exploit", "every", "steps")
+# Milestones of the learning-steps counting (count="steps"), as far as the shortest run reaches.
+STEP_MILESTONES = (500, 1000, 2000, 5000, 10000, 20000, 50000, 100000, 200000)
+
+
+def step_milestones_for(steps: int) -> list[int]:
+    """The standard learning-step milestones a line of ``steps`` learning steps reaches."""
+    return [k for k in STEP_MILESTONES if k <= steps] or [steps]
 
 
 def series(table: pa.Table, group_by: GroupBy = "robot", count: str = "exploit") -> dict[tuple, dict[tuple, tuple]]:
@@ -79,7 +86,7 @@ def series(table: pa.Table, group_by: GroupBy = "robot", count: str = "exploit")
     make one series (``rows`` then holds several rows per problem, pooled by ``pooled``).
     ``count="every"`` (the paper's counting) takes every problem, explore and exploit, in
     the order they ran: problem k of the pairs is then 2k-1 (explore) and 2k (exploit)."""
-    if count not in COUNTS:
+    if count not in ("exploit", "every"):
         raise ConfigError(f"count {count!r}: use 'exploit' (exploit problems only) or 'every' (every problem)")
     settings = table["setting"].to_pylist() if "setting" in table.column_names else [""] * table.num_rows
     teachers, run_ids, modes = (table[name].to_pylist() for name in ("teacher", "run_id", "mode"))
@@ -132,18 +139,27 @@ def run_curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: Gro
     pooled into one.
 
     ``count="every"`` counts every problem, explore and exploit (the paper's counting; see
-    ``series``) instead of the exploit problems alone.
+    ``series``) instead of the exploit problems alone. ``count="steps"`` counts the learning
+    steps, the steps of the explore problems (taught steps included), where the learner
+    spends its time learning: point k of a curve is the moving average at the last exploit
+    problem run before the k-th learning step (NaN before the first), so that learners are
+    compared at equal experience rather than at equal numbers of problems; a line then ends
+    where its shortest run does.
 
     Every run of one line must have the same number of exploit problems: a point of a
     curve summarises all its runs, never the ones that happen to be long enough. Runs of
     different lengths are an error that names them.
     """
+    if count not in COUNTS:
+        raise ConfigError(f"count {count!r}: use 'exploit' (exploit problems only), 'every' (every problem) or "
+                          "'steps' (learning steps)")
     values = metric_values(table, metric)
     nan = np.full(table.num_rows, np.nan)
     effort = {name: table[name].to_numpy(zero_copy_only=False).astype(float) if name in table.column_names else nan
               for name in ("teachings", "taught_steps")}
     out = {}
-    for key, runs in series(table, group_by, count).items():
+    learning = table["steps"].to_numpy(zero_copy_only=False).astype(float) if count == "steps" else None
+    for key, runs in series(table, group_by, "every" if count == "steps" else count).items():
         lengths = {run: len(np.unique(problems)) for run, (problems, _) in runs.items()}
         if len(set(lengths.values())) > 1:
             (short, n_short), (long, n_long) = min(lengths.items(), key=lambda i: i[1]), \
@@ -154,9 +170,37 @@ def run_curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: Gro
                                   "compares runs of one length: summarise them apart, or run them to one length")
         found = {name: np.array([pooled(column, problems, rows) for problems, rows in runs.values()])
                  for name, column in (("curves", values), *effort.items())}
+        if count == "steps":
+            explore_problems = np.unique(next(iter(runs.values()))[0]) % 2 == 1  # the same in every run
+            steps = np.array([pooled(learning, problems, rows) for problems, rows in runs.values()])
+            out[key] = _by_learning_steps(found, steps, explore_problems, window)
+            continue
         found["curves"] = np.array([moving_average(line, window) for line in found["curves"]])
         out[key] = found
     return out
+
+
+def _by_learning_steps(found: dict[str, np.ndarray], steps: np.ndarray, explore: np.ndarray,
+                       window: int) -> dict[str, np.ndarray]:
+    """``found``'s runs x problems arrays (every problem, explore and exploit, in order) as runs x
+    learning steps: at step k, the values of the last exploit problem run before the k-th
+    learning step, the curve being the moving average over exploit problems. The arrays start
+    where every run has run an exploit problem (NaN before: a point summarises all runs) and
+    end at the shortest run's learning steps."""
+    exploit = ~explore
+    # the learning steps taken before each exploit problem: every explore step before it
+    before = np.cumsum(np.where(explore, steps, 0.0), axis=1)[:, exploit]
+    first, last = int(before[:, 0].max()), int(before[:, -1].min())
+    k = np.arange(1, last + 1)
+    curves = [moving_average(line[exploit], window) for line in found["curves"]]
+    out: dict[str, list] = {name: [] for name in found}
+    for run, ahead in enumerate(before):
+        index = np.searchsorted(ahead, k, side="right") - 1  # the last exploit problem done by step k
+        done = k >= first
+        index = np.maximum(index, 0)
+        for name, lines in (("curves", curves), *((n, found[n][:, exploit]) for n in found if n != "curves")):
+            out[name].append(np.where(done, lines[run][index], np.nan))
+    return {name: np.array(lines) for name, lines in out.items()}
 
 
 def curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: GroupBy = "robot") -> dict[str, np.ndarray]:
@@ -231,10 +275,14 @@ def format_summary(rows: list[dict], interval: str = "t", digits: int = 2, goal:
     for setting in dict.fromkeys(r["setting"] for r in rows):
         for metric in dict.fromkeys(r["metric"] for r in rows if r["setting"] == setting):
             fmt = f"{{:.{max(digits, 4) if metric == 'system_error' else digits}f}}"
-            problems = "exploit problems" if count == "exploit" else "problems, explore and exploit,"
+            if count == "steps":
+                over = (f"the last {WINDOW} exploit problems run before learning step k (explore steps, taught "
+                        "ones included)")
+            else:
+                problems = "exploit problems" if count == "exploit" else "problems, explore and exploit,"
+                over = f"{problems} k-{WINDOW - 1}..k, 1..k for k < {WINDOW}"
             head = (f"{setting + ': ' if setting else ''}{metric} ({goal + '; ' if goal else ''}at k: the mean over "
-                    f"{problems} k-{WINDOW - 1}..k, 1..k for k < {WINDOW}; 95% {INTERVAL_NAMES[interval]} "
-                    "interval over runs")
+                    f"{over}; 95% {INTERVAL_NAMES[interval]} interval over runs")
             head += f"; teaching effort: the mean used up to k={max(milestones)})" if effort else ")"
             lines.append(head)
             table = []
