@@ -210,7 +210,15 @@ def test_learning_steps_compare_learners_at_equal_experience():
     assert b[0, 59] == 10 * ma[9]
     # the teaching effort at step k is that of the last exploit problem run by then
     assert found[("", "", "a")]["teachings"][0, 9] == 5 and found[("", "", "a")]["taught_steps"][1, 8] == 3
+    # the learning steps so far: 2 (run 1: 3) a problem pair, an explore row counting its own
+    from ics_lab.experiments.summary import learning_steps
+
+    per_row = learning_steps(table)
+    assert per_row[:4].tolist() == [2.0, 2.0, 4.0, 4.0] and per_row[40:42].tolist() == [3.0, 3.0]
+    exploit = run_curves(table, "steps")[("", "", "a")]["learning_steps"]
+    assert exploit[:, 9].tolist() == [20.0, 30.0] and found[("", "", "b")]["learning_steps"][0, 59] == 60.0
     rows = summarize(table, ("steps",), (10, 40), count="steps", window=5)
+    assert [r["learning_steps"] for r in rows if r["teacher"] == "a"] == [(10 + 9) / 2, (40 + 39) / 2]
     assert [r["mean"] for r in rows if r["teacher"] == "a"] == pytest.approx([(ma[4] + ma[2]) / 2,
                                                                                (ma[19] + ma[12]) / 2])
     tests = pairwise_tests(table, "steps", (10, 40), lower_is_better=True, count="steps")

@@ -4,7 +4,8 @@
   "" without a grid) and the option columns (``teaching.budget``, ``xcs.N``, ...).
 - ``summary``: per setting, teacher, metric and milestone k: the runs' mean of the
   metric over the 50 exploit problems up to k, with a 95% percentile-bootstrap
-  interval, and the teaching effort the runs used up to k (teachings and taught steps, means).
+  interval, and the teaching effort the runs used up to k (teachings and taught steps, means)
+  and the learning steps they had taken (explore steps, taught ones included: experience).
 - ``tests``: per setting and milestone, every pair of teachers compared on the main
   metric by a two-sided Mann-Whitney U test, with the common-language effect size
   P(a > b), the rank-biserial correlation, and Holm-adjusted p-values; and the
@@ -89,7 +90,7 @@ def pairwise_tests(table: pa.Table, metric: str, milestones: list[int] | tuple[i
 
 
 SUMMARY_COLUMNS = ("setting", "group", "teacher", "metric", "problem", "runs", "mean", "ci_low", "ci_high", "teachings",
-                   "taught_steps")
+                   "taught_steps", "learning_steps")
 TEST_COLUMNS = ("setting", "group", "metric", "problem", "teacher_a", "teacher_b", "n_a", "n_b", "median_a", "median_b",
                 "U", "p", "prob_a_greater", "rank_biserial", "p_holm", "better", "difference", "diff_low", "diff_high",
                 "ratio", "ratio_low", "ratio_high")

@@ -133,7 +133,9 @@ def run_curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: Gro
                count: str = "exploit") -> dict[tuple[str, str, str], dict[str, np.ndarray]]:
     """Per (setting, group, teacher), runs x exploit problems arrays: ``curves`` (the
     metric's moving average over ``window``), ``teachings`` and ``taught_steps`` (used so
-    far in the run by the group's robots; NaN in a table without them). The group is ""
+    far in the run by the group's robots; NaN in a table without them) and
+    ``learning_steps`` (the steps of the explore problems so far, taught ones included: the
+    learner's experience; NaN in a table without steps). The group is ""
     in a table of one robot, else the robot (or its role or team, as the task's
     ``group_by`` says): each robot of a run is a row, or the robots of one role in a run
     pooled into one.
@@ -157,6 +159,7 @@ def run_curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: Gro
     nan = np.full(table.num_rows, np.nan)
     effort = {name: table[name].to_numpy(zero_copy_only=False).astype(float) if name in table.column_names else nan
               for name in ("teachings", "taught_steps")}
+    effort["learning_steps"] = learning_steps(table) if "steps" in table.column_names else nan
     out = {}
     learning = table["steps"].to_numpy(zero_copy_only=False).astype(float) if count == "steps" else None
     for key, runs in series(table, group_by, "every" if count == "steps" else count).items():
@@ -177,6 +180,29 @@ def run_curves(table: pa.Table, metric: str, window: int = WINDOW, group_by: Gro
             continue
         found["curves"] = np.array([moving_average(line, window) for line in found["curves"]])
         out[key] = found
+    return out
+
+
+def learning_steps(table: pa.Table) -> np.ndarray:
+    """Per row, the learning steps its robot has taken in its run up to its problem: the steps
+    of the explore problems up to it (its own, if it is one; an exploit problem counts the
+    explore problem before it)."""
+    n = table.num_rows
+    if n == 0:
+        return np.zeros(0)
+    steps = table["steps"].to_numpy(zero_copy_only=False).astype(float)
+    explore = np.array(table["mode"].to_pylist()) == "explore"
+    problems = table["problem"].to_numpy(zero_copy_only=False)
+    robot = table["robot"].to_pylist() if "robot" in table.column_names else [""] * n
+    _, unit = np.unique(np.array([f"{r}\0{b}" for r, b in zip(table["run_id"].to_pylist(), robot)]),
+                        return_inverse=True)
+    order = np.lexsort((~explore, problems, unit))  # each run and robot in the order its problems ran
+    counted = np.where(explore, steps, 0.0)[order]
+    total = np.cumsum(counted)
+    starts = np.r_[0, np.flatnonzero(np.diff(unit[order])) + 1]  # the first row of each run and robot
+    total -= np.repeat(total[starts] - counted[starts], np.diff(np.r_[starts, n]))
+    out = np.empty(n)
+    out[order] = total
     return out
 
 
@@ -235,7 +261,8 @@ def summarize(table: pa.Table, metrics: tuple[str, ...] | list[str] = ("steps", 
                 rows.append({"setting": setting, "group": group, "teacher": teacher, "metric": metric, "problem": k,
                              "runs": line.shape[0], "mean": mean, "ci_low": low, "ci_high": high,
                              "teachings": float(found["teachings"][:, k - 1].mean()),
-                             "taught_steps": float(found["taught_steps"][:, k - 1].mean())})
+                             "taught_steps": float(found["taught_steps"][:, k - 1].mean()),
+                             "learning_steps": float(found["learning_steps"][:, k - 1].mean())})
     return rows
 
 
@@ -283,7 +310,8 @@ def format_summary(rows: list[dict], interval: str = "t", digits: int = 2, goal:
                 over = f"{problems} k-{WINDOW - 1}..k, 1..k for k < {WINDOW}"
             head = (f"{setting + ': ' if setting else ''}{metric} ({goal + '; ' if goal else ''}at k: the mean over "
                     f"{over}; 95% {INTERVAL_NAMES[interval]} interval over runs")
-            head += f"; teaching effort: the mean used up to k={max(milestones)})" if effort else ")"
+            head += (f"; teaching effort and learning steps (explore steps, taught ones included): the mean "
+                     f"used up to k={max(milestones)})") if effort else ")"
             lines.append(head)
             table = []
             chosen = [r for r in rows if (r["setting"], r["metric"]) == (setting, metric)]
@@ -292,10 +320,11 @@ def format_summary(rows: list[dict], interval: str = "t", digits: int = 2, goal:
                 last = cells[max(cells)]
                 line = [label(teacher, group), last["runs"]] + [_cell(cells.get(k), fmt) for k in milestones]
                 if effort:
-                    line += [f"{last['teachings']:.1f}", f"{last['taught_steps']:.1f}"]
+                    line += [f"{last['teachings']:.1f}", f"{last['taught_steps']:.1f}",
+                             f"{last['learning_steps']:.0f}"]
                 table.append(line)
             headers = ["teacher", "runs"] + [f"k={k}" for k in milestones] + \
-                (["teachings", "taught steps"] if effort else [])
+                (["teachings", "taught steps", "learning steps"] if effort else [])
             text = tabulate(table, headers, tablefmt="plain", disable_numparse=True,
                             colalign=("left",) + ("right",) * (len(headers) - 1))
             lines += ["  " + line for line in text.splitlines()]
