@@ -60,7 +60,7 @@ def difference_interval(a: np.ndarray | list[float], b: np.ndarray | list[float]
 def ratio_interval(a: np.ndarray | list[float], b: np.ndarray | list[float], level: float = 0.95,
                    resamples: int = RESAMPLES, seed: int = 0) -> tuple[float, float, float]:
     """mean(a) / mean(b) and its percentile-bootstrap interval, each sample resampled on its own
-    (NaNs dropped): "the taught learner takes 0.49 [0.45, 0.53] of the untaught one's steps".
+    (NaNs dropped): "the taught learner takes 0.49 [0.44, 0.55] of the untaught one's steps".
 
     A ratio of means is read as a share only of quantities that cannot be negative, so it is
     NaN unless every value of ``a`` is >= 0 and every value of ``b`` > 0 (then no resampled
