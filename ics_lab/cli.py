@@ -572,7 +572,8 @@ def parser() -> argparse.ArgumentParser:
                    help="what k counts: exploit problems (default); every problem, explore and exploit, in the "
                    "order they ran (the paper's counting: k=50 is 25 explore and 25 exploit problems); or steps: "
                    "learning steps, the steps of explore problems, taught ones included (learners compared at "
-                   "equal experience: k=2000 is the last 50 exploit problems run before the 2000th learning step; "
+                   "equal experience: k=2000 is the last 50 exploit problems run before the 2000th learning step, or all "
+                   "where fewer have run; "
                    "default milestones 500, 1000, 2000, 5000, ... as far as every run reaches)")
     c.add_argument("--workers", type=int, default=None, help="parallel runs (default: the number of cores)")
     c.add_argument("--backend", default="local", choices=("local", "ray"),

@@ -1,6 +1,11 @@
-"""Old results unchanged: one-robot runs give, bit for bit, the numbers of the single-robot
-loop that came before the multi-robot one (tables, populations, evaluations and sampled
-states: tests/data/before_multi_robot_loop.json). The Woods2 figures were taken with that
+"""Old results unchanged: one-robot runs give the numbers of the single-robot loop that came
+before the multi-robot one (tables, populations, evaluations and sampled states:
+tests/data/before_multi_robot_loop.json): every count, action and step exactly, every float
+to 12 significant digits (``_equal``, ``_digest``). Not bit for bit, because the last bit of a
+float is the CPU's: numpy computes powers and sums with the vector instructions a CPU has
+(AVX-512 or not), which round differently in the last place, and the data was taken on a CPU
+with AVX-512 (on one without it the runs are the same but for floats within 1e-15 relative of
+the old ones). The Woods2 figures were taken with that
 loop. The wall_follow ones were too, and were then re-taken, with this loop, after the IR
 contact fix (the IR sites moved inside the body, so that a sensor pressed against a wall reads
 0 instead of the distance to the wall's far face), which changes the readings at contacts and
@@ -65,20 +70,25 @@ WALL_PARTS = (*[name for name in TAKEN_RUNS if name.startswith("wall_follow")], 
 
 
 def _digest(xcs) -> str:
-    """The population digest the data was taken with: every column of the printable table."""
+    """The population digest: every column of the printable table, floats to 12 significant
+    digits (see the module docstring), the rest exactly."""
     columns = xcs.population.columns()
     digest = hashlib.sha256()
     for name in sorted(columns):
-        column = columns[name]
-        digest.update(np.asarray(column).astype(str).tobytes() if column.dtype == object
-                      else np.ascontiguousarray(column).tobytes())
+        column = np.asarray(columns[name])
+        if column.dtype.kind == "f":
+            column = np.char.mod("%.12g", column)
+        digest.update(column.astype(str).tobytes() if column.dtype.kind in "OU" else
+                      np.ascontiguousarray(column).tobytes())
     return digest.hexdigest()
 
 
 def _equal(old: list, new: list) -> bool:
+    """Counts, actions and strings exactly; floats within 1e-12 relative (NaN equal to NaN)."""
     old, new = np.asarray(old), np.asarray(new)
     if old.dtype.kind == "f" or new.dtype.kind == "f":
-        return np.array_equal(old.astype(float), new.astype(float), equal_nan=True)
+        old, new = old.astype(float), new.astype(float)
+        return old.shape == new.shape and np.allclose(old, new, rtol=1e-12, atol=1e-300, equal_nan=True)
     return old.tolist() == new.tolist()
 
 
@@ -98,7 +108,7 @@ def _take_run(name: str) -> dict:
     result = run(spec)
     return {"spec": spec.to_dict(),
             "columns": {k: v for k, v in result.columns.items() if k not in NEW_COLUMNS},
-            "population_sha256": _digest(result.xcs)}
+            "population_digest": _digest(result.xcs)}
 
 
 def take_wall_follow() -> dict:
@@ -156,7 +166,7 @@ def test_one_robot_runs_give_the_old_numbers(name):
     for column, values in entry["columns"].items():
         assert _equal(values, result.columns[column]), (name, column)
     assert set(result.columns["robot"]) == {"robot0"}
-    assert _digest(result.xcs) == entry["population_sha256"]
+    assert _digest(result.xcs) == entry["population_digest"]
     # every column of the table is compared, but for those the multi-robot loop added, which a
     # single robot fills trivially
     new = set(result.columns) - set(entry["columns"])
@@ -196,9 +206,19 @@ def test_evaluations_and_sampled_states_are_the_old_ones(tmp_path):
 @pytest.mark.parametrize("name", [name for name in TAKEN_RUNS if name.startswith("woods2")])
 def test_the_data_maker_gives_the_untouched_runs_as_they_are(name):
     """_take_run, which re-took the wall_follow runs, gives the Woods2 runs' entries as the
-    file holds them (taken with the old loop, never re-taken), to the byte as the file writes them
-    (a NaN, the system error of a problem that has none, is not equal to itself)."""
-    assert json.dumps(_take_run(name), indent=0) == json.dumps(DATA[name], indent=0)
+    file holds them (taken with the old loop, never re-taken): the same spec, columns and
+    population digest (floats as ``_equal`` compares them)."""
+    taken, held = _take_run(name), DATA[name]
+    assert list(taken) == list(held) and taken["spec"] == held["spec"]
+    assert list(taken["columns"]) == list(held["columns"])
+    assert all(_equal(held["columns"][k], v) for k, v in taken["columns"].items())
+    assert taken["population_digest"] == held["population_digest"]
+
+
+def test_floats_are_compared_to_12_significant_digits_and_the_rest_exactly():
+    assert _equal([1.0, float("nan"), 0.25], [1.0 + 1e-15, float("nan"), 0.25])
+    assert not _equal([1.0, 2.0], [1.0, 2.0 + 1e-9]) and not _equal([1.0], [1.0, 1.0])
+    assert not _equal([3, 4], [3, 5]) and _equal(["a"], ["a"])
 
 
 if __name__ == "__main__":

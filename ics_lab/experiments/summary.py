@@ -303,8 +303,8 @@ def format_summary(rows: list[dict], interval: str = "t", digits: int = 2, goal:
         for metric in dict.fromkeys(r["metric"] for r in rows if r["setting"] == setting):
             fmt = f"{{:.{max(digits, 4) if metric == 'system_error' else digits}f}}"
             if count == "steps":
-                over = (f"the last {WINDOW} exploit problems run before learning step k (explore steps, taught "
-                        "ones included)")
+                over = (f"the last {WINDOW} exploit problems run before learning step k, or all where fewer have "
+                        "run (learning steps: explore steps, taught ones included)")
             else:
                 problems = "exploit problems" if count == "exploit" else "problems, explore and exploit,"
                 over = f"{problems} k-{WINDOW - 1}..k, 1..k for k < {WINDOW}"
