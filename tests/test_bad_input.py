@@ -316,14 +316,16 @@ def _listening_with(args: list[str], tmp_path: Path) -> list[tuple[str, str]]:
 @pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="reads the listening sockets from /proc/net/tcp")
 def test_the_viewer_command_makes_rerun_listen_on_localhost_only(capsys, recorded, tmp_path):
     """The flags of the viewer command, given to the real rerun (headless, in its --save mode,
-    which serves gRPC as the viewer does): it listens on 127.0.0.1 only; without them, everywhere."""
+    which serves gRPC as the viewer does): it listens on 127.0.0.1 only; told 0.0.0.0, everywhere
+    (rerun's own default was every interface up to 0.46, and is localhost since 0.47: the
+    command names the address either way)."""
     capsys.readouterr()
     assert cli.main(["view", str(recorded), "--print-command"]) == 0
     command = capsys.readouterr().out.split()
     flags = command[command.index("--bind"):]
     assert flags == ["--bind", "127.0.0.1"]
     assert _listening_with(flags, tmp_path) == [("tcp", "0100007F")]  # 127.0.0.1, not 0.0.0.0 nor ::
-    assert ("tcp", "00000000") in _listening_with([], tmp_path)  # rerun's own default: every interface
+    assert ("tcp", "00000000") in _listening_with(["--bind", "0.0.0.0"], tmp_path)  # the check can tell
 
 
 # -- options, seeds, teachers, grids, sweep folders -------------------------------------------

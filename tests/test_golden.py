@@ -2,10 +2,10 @@
 before the multi-robot one (tables, populations, evaluations and sampled states:
 tests/data/before_multi_robot_loop.json): every count, action and step exactly, every float
 to 12 significant digits (``_equal``, ``_digest``). Not bit for bit, because the last bit of a
-float is the CPU's: numpy computes powers and sums with the vector instructions a CPU has
-(AVX-512 or not), which round differently in the last place, and the data was taken on a CPU
-with AVX-512 (on one without it the runs are the same but for floats within 1e-15 relative of
-the old ones). The Woods2 figures were taken with that
+float is the CPU's: numpy picks its vectorised loops by the instructions a CPU has (AVX-512
+or not), and some of them round differently in the last place. The data was taken on another
+CPU than one without AVX-512, where the runs are the same but for floats within 1e-15
+relative of the data's. The Woods2 figures were taken with that
 loop. The wall_follow ones were too, and were then re-taken, with this loop, after the IR
 contact fix (the IR sites moved inside the body, so that a sensor pressed against a wall reads
 0 instead of the distance to the wall's far face), which changes the readings at contacts and

@@ -218,7 +218,7 @@ class RerunRecorder(Recorder):
         serve, port = live_address(live)
         self.live_url = f"rerun+http://127.0.0.1:{port}/proxy"  # the address checked (localhost may be ::1)
         if serve:
-            return self.rr.GrpcServerSink("127.0.0.1", port)  # localhost only: rerun's default is every interface
+            return self.rr.GrpcServerSink("127.0.0.1", port)  # localhost only, whatever rerun's default
         return self.rr.GrpcSink(self.live_url)
 
     @property
