@@ -6,6 +6,8 @@ Every function is deterministic: the bootstrap draws from its own seeded generat
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from scipy import stats
 
@@ -33,28 +35,40 @@ def bootstrap_interval(samples: np.ndarray | list[float], level: float = 0.95, r
     return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
+def _clean(*samples: np.ndarray | list[float]) -> list[np.ndarray]:
+    arrays = [np.asarray(x, dtype=float) for x in samples]
+    return [x[~np.isnan(x)] for x in arrays]
+
+
+def _two_sample_interval(a: np.ndarray, b: np.ndarray, statistic: Callable[..., np.ndarray], level: float,
+                         resamples: int,
+                         seed: int) -> tuple[float, float, float]:
+    """``statistic(a, b)`` and its percentile-bootstrap interval, each sample resampled on its
+    own; fewer than two values in a sample give no interval (NaN bounds), two samples of one
+    value each a zero-width one."""
+    value = float(statistic(a, b))
+    if a.size < 2 or b.size < 2:
+        return value, float("nan"), float("nan")
+    if np.all(a == a[0]) and np.all(b == b[0]):
+        return value, value, value
+    result = stats.bootstrap((a, b), statistic, confidence_level=level, n_resamples=resamples, method="percentile",
+                             random_state=np.random.default_rng(seed), vectorized=True)
+    return value, float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
 def difference_interval(a: np.ndarray | list[float], b: np.ndarray | list[float], level: float = 0.95,
                         resamples: int = RESAMPLES, seed: int = 0) -> tuple[float, float, float]:
     """mean(a) - mean(b) and its percentile-bootstrap interval, each sample resampled on its own
     (independent samples; NaNs dropped). A sample of fewer than two gives no interval (NaN
     bounds); two samples of one value each give a zero-width one."""
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    a, b = a[~np.isnan(a)], b[~np.isnan(b)]
+    a, b = _clean(a, b)
     if a.size == 0 or b.size == 0:
         return float("nan"), float("nan"), float("nan")
-    difference = float(a.mean() - b.mean())
-    if a.size < 2 or b.size < 2:
-        return difference, float("nan"), float("nan")
-    if np.all(a == a[0]) and np.all(b == b[0]):
-        return difference, difference, difference
 
     def statistic(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
         return x.mean(axis=axis) - y.mean(axis=axis)
 
-    result = stats.bootstrap((a, b), statistic, confidence_level=level, n_resamples=resamples, method="percentile",
-                             random_state=np.random.default_rng(seed), vectorized=True)
-    return difference, float(result.confidence_interval.low), float(result.confidence_interval.high)
+    return _two_sample_interval(a, b, statistic, level, resamples, seed)
 
 
 def ratio_interval(a: np.ndarray | list[float], b: np.ndarray | list[float], level: float = 0.95,
@@ -67,23 +81,14 @@ def ratio_interval(a: np.ndarray | list[float], b: np.ndarray | list[float], lev
     mean of ``b`` is 0). Fewer than two values in a sample give no interval (NaN bounds);
     two samples of one value each give a zero-width one.
     """
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    a, b = a[~np.isnan(a)], b[~np.isnan(b)]
+    a, b = _clean(a, b)
     if a.size == 0 or b.size == 0 or (a < 0).any() or (b <= 0).any():
         return float("nan"), float("nan"), float("nan")
-    ratio = float(a.mean() / b.mean())
-    if a.size < 2 or b.size < 2:
-        return ratio, float("nan"), float("nan")
-    if np.all(a == a[0]) and np.all(b == b[0]):
-        return ratio, ratio, ratio
 
     def statistic(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
         return x.mean(axis=axis) / y.mean(axis=axis)
 
-    result = stats.bootstrap((a, b), statistic, confidence_level=level, n_resamples=resamples, method="percentile",
-                             random_state=np.random.default_rng(seed), vectorized=True)
-    return ratio, float(result.confidence_interval.low), float(result.confidence_interval.high)
+    return _two_sample_interval(a, b, statistic, level, resamples, seed)
 
 
 def mann_whitney(a: np.ndarray | list[float], b: np.ndarray | list[float]) -> dict[str, float]:
