@@ -218,7 +218,9 @@ class RerunRecorder(Recorder):
         serve, port = live_address(live)
         self.live_url = f"rerun+http://127.0.0.1:{port}/proxy"  # the address checked (localhost may be ::1)
         if serve:
-            return self.rr.GrpcServerSink("127.0.0.1", port)  # localhost only, whatever rerun's default
+            # localhost only, whatever rerun's default; rerun 0.47 renamed the sink (the old name is deprecated)
+            server_sink = getattr(self.rr, "RelayServerSink", None) or self.rr.GrpcServerSink
+            return server_sink("127.0.0.1", port)
         return self.rr.GrpcSink(self.live_url)
 
     @property
