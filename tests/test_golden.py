@@ -1,17 +1,24 @@
 """Old results unchanged: one-robot runs give the numbers of the single-robot loop that came
 before the multi-robot one (tables, populations, evaluations and sampled states:
-tests/data/before_multi_robot_loop.json): every count, action and step exactly, every float
-to 12 significant digits (``_equal``, ``_digest``). Not bit for bit, because the last bit of a
-float is the CPU's: numpy picks its vectorised loops by the instructions a CPU has (AVX-512
-or not), and some of them round differently in the last place. The data was taken on another
-CPU than one without AVX-512, where the runs are the same but for floats within 1e-15
-relative of the data's. The Woods2 figures were taken with that
-loop. The wall_follow ones were too, and were then re-taken, with this loop, after the IR
-contact fix (the IR sites moved inside the body, so that a sensor pressed against a wall reads
-0 instead of the distance to the wall's far face), which changes the readings at contacts and
-so the runs; the old loop with the same fix gave the same figures, bit for bit. The data's
-"taken_with" says so. ``take_wall_follow`` below makes those parts
-(``_take_run`` a run's entry, checked on the Woods2 runs); to re-take them into the file:
+tests/data/before_multi_robot_loop.json).
+
+How they are compared (``_equal``): every count, action, step, string and id exactly, so
+every decision of a run is the old one (a single different decision draws other random
+numbers, and the counts part at once); every float value by value, within ``RTOL`` (1e-12) of
+the largest magnitude of its column. Not bit for bit: a float's last bits are the
+arithmetic's, and changing how a value is computed (an order of additions, a power by
+multiplications) moves them without changing a decision. A population is compared column by
+column, rows in the order of their ids (its table's order breaks ties of fitness by
+position). The learner itself gives the same bits on every CPU: ``tests/test_cross_cpu.py``
+runs this module again with numpy's vector loops switched off level by level.
+
+The Woods2 figures were taken with the old loop. The wall_follow ones were too, and were then
+re-taken, with this loop, after the IR contact fix (the IR sites moved inside the body, so that
+a sensor pressed against a wall reads 0 instead of the distance to the wall's far face), which
+changes the readings at contacts and so the runs; the old loop with the same fix gave the same
+figures, bit for bit. The data's "taken_with" says so, and how its populations came to be held
+column by column. ``take_wall_follow`` below makes those parts (``_take_run`` a run's entry,
+checked on the Woods2 runs); to re-take them into the file:
 
     python tests/test_golden.py "why they were re-taken"
 """
@@ -69,27 +76,41 @@ WALL_PARTS = (*[name for name in TAKEN_RUNS if name.startswith("wall_follow")], 
               "evaluate_population_wall")
 
 
-def _digest(xcs) -> str:
-    """The population digest: every column of the printable table, floats to 12 significant
-    digits (see the module docstring), the rest exactly."""
+RTOL = 1e-12  # a float's tolerance, relative to the largest magnitude of its column
+
+
+def _population(xcs) -> dict[str, list]:
+    """The population's printable table as lists, rows in the order of their ids."""
     columns = xcs.population.columns()
-    digest = hashlib.sha256()
-    for name in sorted(columns):
-        column = np.asarray(columns[name])
-        if column.dtype.kind == "f":
-            column = np.char.mod("%.12g", column)
-        digest.update(column.astype(str).tobytes() if column.dtype.kind in "OU" else
-                      np.ascontiguousarray(column).tobytes())
-    return digest.hexdigest()
+    order = np.argsort(columns["id"], kind="stable")
+    return {name: np.asarray(column)[order].tolist() for name, column in columns.items()}
 
 
 def _equal(old: list, new: list) -> bool:
-    """Counts, actions and strings exactly; floats within 1e-12 relative (NaN equal to NaN)."""
+    """Counts, actions and strings exactly; floats within RTOL of the column's largest
+    magnitude (NaN equal to NaN)."""
     old, new = np.asarray(old), np.asarray(new)
     if old.dtype.kind == "f" or new.dtype.kind == "f":
         old, new = old.astype(float), new.astype(float)
-        return old.shape == new.shape and np.allclose(old, new, rtol=1e-12, atol=1e-300, equal_nan=True)
+        if old.shape != new.shape:
+            return False
+        nan, inf = np.isnan(old), np.isinf(old)
+        if (nan != np.isnan(new)).any() or (inf != np.isinf(new)).any() or (old[inf] != new[inf]).any():
+            return False
+        finite = ~(nan | inf)
+        scale = float(np.abs(old[finite]).max(initial=0.0))
+        return bool((np.abs(old[finite] - new[finite]) <= RTOL * scale).all())
     return old.tolist() == new.tolist()
+
+
+def _same_columns(old: dict, new: dict) -> bool:
+    """The same column names, in the same order, each column ``_equal``."""
+    return list(old) == list(new) and all(_equal(old[k], new[k]) for k in old)
+
+
+def _same_figures(old: dict, new: dict) -> bool:
+    """The same figures, each number ``_equal`` (relative to itself)."""
+    return list(old) == list(new) and all(_equal([old[k]], [new[k]]) for k in old)
 
 
 def _wall_figures(policy: str, episodes: int, seed: int) -> dict[str, float]:
@@ -103,12 +124,12 @@ def _wall_states() -> list[list[int]]:
 
 def _take_run(name: str) -> dict:
     """A run's entry in the data: its spec, its table without the multi-robot loop's columns,
-    and its population's digest."""
+    and its population."""
     spec = TAKEN_RUNS[name]
     result = run(spec)
     return {"spec": spec.to_dict(),
             "columns": {k: v for k, v in result.columns.items() if k not in NEW_COLUMNS},
-            "population_digest": _digest(result.xcs)}
+            "population": _population(result.xcs)}
 
 
 def take_wall_follow() -> dict:
@@ -159,38 +180,55 @@ def test_the_data_covers_both_tasks_and_every_figure():
     assert len(DATA["sample_states"]) > 10 and DATA["agree"]["states"] > 0
 
 
-@pytest.mark.parametrize("name", RUNS)
-def test_one_robot_runs_give_the_old_numbers(name):
+def bits(result) -> str:
+    """A digest of a run's every bit: its table and its population's columns exactly (for
+    tests/test_cross_cpu.py, which compares runs of one machine, not with the data)."""
+    digest = hashlib.sha256()
+    for columns in (result.columns, _population(result.xcs)):
+        for name in sorted(columns):
+            digest.update(name.encode() + repr(list(columns[name])).encode())
+    return digest.hexdigest()
+
+
+def check_run(name: str):
+    """Run the data's run ``name`` and check it against the data; returns its result."""
     entry = DATA[name]
     result = run(RunSpec(**entry["spec"]))
     for column, values in entry["columns"].items():
         assert _equal(values, result.columns[column]), (name, column)
     assert set(result.columns["robot"]) == {"robot0"}
-    assert _digest(result.xcs) == entry["population_digest"]
+    assert _same_columns(entry["population"], _population(result.xcs)), name
     # every column of the table is compared, but for those the multi-robot loop added, which a
     # single robot fills trivially
     new = set(result.columns) - set(entry["columns"])
     assert new == (NEW_COLUMNS if entry["spec"]["task"] == "wall_follow" else NEW_COLUMNS - {"robot_contacts"}), new
     assert result.columns["robot_teacher"] == [entry["spec"]["teacher"]] * len(result.columns["robot"])
     assert set(result.columns.get("robot_contacts", [0.0])) == {0.0}
+    return result
+
+
+@pytest.mark.parametrize("name", RUNS)
+def test_one_robot_runs_give_the_old_numbers(name):
+    check_run(name)
 
 
 def test_evaluations_and_sampled_states_are_the_old_ones(tmp_path):
     assert list(DATA["evaluate"]) == list(WALL_POLICIES)
     for policy, figures in DATA["evaluate"].items():
-        assert _wall_figures(policy, 2, 11) == figures, policy
+        assert _same_figures(figures, _wall_figures(policy, 2, 11)), policy
     assert _wall_states() == DATA["sample_states"]
     woods2 = RunSpec("woods2", xcs=OLD_WOODS2)
     for policy, figures in DATA["evaluate_woods2"].items():
-        assert evaluate(woods2, policy, episodes=3, seed=4)["robot0"] == figures, policy
+        assert _same_figures(figures, evaluate(woods2, policy, episodes=3, seed=4)["robot0"]), policy
     specs = {name: RunSpec(**DATA[name]["spec"]) for name in ("woods2-oracle", "woods2-none")}
     run(specs["woods2-oracle"], tmp_path / "a")
     run(specs["woods2-none"], tmp_path / "b")
-    assert evaluate(woods2, str(tmp_path / "a"), episodes=5, seed=9)["robot0"] == DATA["evaluate_population"]
+    assert _same_figures(DATA["evaluate_population"], evaluate(woods2, str(tmp_path / "a"), episodes=5, seed=9)["robot0"])
     n, matrix = compare_populations(woods2, [str(tmp_path / "a"), str(tmp_path / "b")], episodes=2)
     # the pair's agreement is the old one; the diagonal was 1 by decree then, and is now each
     # population against itself by the same rule (below 1 where it has ties)
-    assert n == DATA["agree"]["states"] and matrix[0, 1] == matrix[1, 0] == DATA["agree"]["matrix"][0][1]
+    assert n == DATA["agree"]["states"] and matrix[0, 1] == matrix[1, 0]
+    assert _equal([DATA["agree"]["matrix"][0][1]], [matrix[0, 1]])
     from ics_lab.experiments.run import load_population
     from ics_lab.mining.agreement import greedy_actions
 
@@ -200,25 +238,29 @@ def test_evaluations_and_sampled_states_are_the_old_ones(tmp_path):
         sets = [greedy_actions(learner, bits) for bits in states]
         assert matrix[i, i] == np.mean([1.0 if s is None else 1.0 / len(s) for s in sets])
     run(WALL_RUN, tmp_path / "c")
-    assert _wall_figures(str(tmp_path / "c"), 2, 5) == DATA["evaluate_population_wall"]
+    assert _same_figures(DATA["evaluate_population_wall"], _wall_figures(str(tmp_path / "c"), 2, 5))
 
 
 @pytest.mark.parametrize("name", [name for name in TAKEN_RUNS if name.startswith("woods2")])
 def test_the_data_maker_gives_the_untouched_runs_as_they_are(name):
     """_take_run, which re-took the wall_follow runs, gives the Woods2 runs' entries as the
     file holds them (taken with the old loop, never re-taken): the same spec, columns and
-    population digest (floats as ``_equal`` compares them)."""
+    population (floats as ``_equal`` compares them)."""
     taken, held = _take_run(name), DATA[name]
     assert list(taken) == list(held) and taken["spec"] == held["spec"]
     assert list(taken["columns"]) == list(held["columns"])
     assert all(_equal(held["columns"][k], v) for k, v in taken["columns"].items())
-    assert taken["population_digest"] == held["population_digest"]
+    assert _same_columns(held["population"], taken["population"])
 
 
-def test_floats_are_compared_to_12_significant_digits_and_the_rest_exactly():
-    assert _equal([1.0, float("nan"), 0.25], [1.0 + 1e-15, float("nan"), 0.25])
-    assert not _equal([1.0, 2.0], [1.0, 2.0 + 1e-9]) and not _equal([1.0], [1.0, 1.0])
-    assert not _equal([3, 4], [3, 5]) and _equal(["a"], ["a"])
+def test_floats_are_compared_within_the_tolerance_of_their_column_and_the_rest_exactly():
+    assert _equal([1000.0, float("nan"), 0.25], [1000.0, float("nan"), 0.25 + 1e-12])  # 1e-15 of 1000
+    assert not _equal([1000.0, 0.25], [1000.0, 0.25 + 1e-8]) and not _equal([1.0], [1.0, 1.0])
+    assert not _equal([1.0, float("nan")], [1.0, 1.0]) and not _equal([1.0, float("inf")], [1.0, 2.0])
+    assert _equal([0.0, 0.0], [0.0, 0.0]) and not _equal([0.0], [1e-300])
+    assert not _equal([3, 4], [3, 5]) and _equal(["a"], ["a"]) and not _equal(["a"], ["b"])
+    assert _same_figures({"steps": 2.0, "x": 0.5}, {"steps": 2.0, "x": 0.5 + 1e-17})
+    assert not _same_figures({"steps": 2.0}, {"steps": 2.0 + 1e-9}) and not _same_figures({"a": 1}, {"b": 1})
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ population, delete from population.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
@@ -37,7 +38,31 @@ if TYPE_CHECKING:
     from ics_lab.xcs.table import PopulationTable
 
 _ENCODE_CACHE_LIMIT = 1 << 16
+_MULTIPLIED_POWERS = 64  # integer exponents up to this are computed by multiplications
 _TAUGHT = ORIGIN_CODE["taught"]
+
+
+def inverse_power(x: np.ndarray, exponent: float) -> np.ndarray:
+    """``x ** -exponent`` for positive ``x``, with the same bits on every CPU.
+
+    numpy computes a vector power with the CPU's vector maths where it has some (on a CPU with
+    AVX-512, Intel's SVML), which rounds the last place otherwise than the C library, so a run's
+    floats, and in time its decisions, would depend on the CPU. An integer exponent (the usual
+    nu = 5) is computed here by multiplications, each rounded as IEEE 754 prescribes on every
+    CPU, and any other one by the C library's ``pow`` element by element (the same on every
+    CPU for one C library).
+    """
+    n = int(exponent)
+    if n == exponent and 0 < n <= _MULTIPLIED_POWERS:
+        result, base = None, x
+        while True:  # binary powering: x**5 = x * (x*x)**2
+            if n & 1:
+                result = base if result is None else result * base
+            n >>= 1
+            if not n:
+                return 1.0 / result
+            base = base * base
+    return np.fromiter((math.pow(v, -exponent) for v in x.tolist()), dtype=float, count=len(x))
 
 
 @dataclass(frozen=True)
@@ -504,7 +529,7 @@ class XCS:
         size += rate * (numerosity.sum() - size)
         # UPDATE FITNESS: accuracy relative to the action set, numerosity-weighted.
         kappa = np.where(
-            e < cfg.epsilon_0, 1.0, cfg.alpha * (np.maximum(e, cfg.epsilon_0) * (1.0 / cfg.epsilon_0)) ** -cfg.nu
+            e < cfg.epsilon_0, 1.0, cfg.alpha * inverse_power(np.maximum(e, cfg.epsilon_0) * (1.0 / cfg.epsilon_0), cfg.nu)
         )
         relative = kappa * numerosity
         relative *= 1.0 / relative.sum()
