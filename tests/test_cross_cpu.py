@@ -9,14 +9,14 @@ this CPU's own down to numpy's baseline, and checks
 
 - at every level, that the runs and evaluations agree with the data, as test_golden.py
   compares them (the data was taken on another CPU than this one, maybe);
-- that every level gives the very bits of this CPU's own level: the learner and the tasks
-  are the same on every CPU, bit for bit.
+- that every level of numpy's alone gives the very bits of this CPU's own level: whatever
+  vector loops numpy takes, the learner and the tasks give the same runs, bit for bit.
 
-The lowest level plays a CPU without X86_V3 whole: the C library's maths functions (sin, exp,
-pow...) also take their code without FMA and AVX2 there (glibc's ``glibc.cpu.hwcaps``), and so
-does OpenCV (``OPENCV_CPU_DISABLE``). MuJoCo calls those functions, so the robot's floats differ
-in their last bits there (checked against the data, within its tolerance); Woods2, whose loop
-calls none, is the same there too, bit for bit.
+A last level plays a CPU without X86_V3 whole: the C library's maths functions also take
+their code without FMA and AVX2 there (glibc's ``glibc.cpu.hwcaps``), and so does OpenCV
+(``OPENCV_CPU_DISABLE``). glibc's ``pow``, which the learner calls, and its ``sin``, ``cos``...,
+which MuJoCo calls, round some hard cases otherwise without FMA, so at that level the runs are
+checked against the data only (within its tolerance), not bit for bit.
 
 A compiled kernel added to the learner is covered as long as it is built without fast-math:
 it runs in the same child processes. ``python tests/test_cross_cpu.py`` is the child.
@@ -49,10 +49,11 @@ def levels(dispatched: list[str], has: dict[str, bool]) -> list[tuple[str, dict[
         if not has.get(dispatched[k]):
             continue
         off = " ".join(dispatched[k:])
-        env = {"NPY_DISABLE_CPU_FEATURES": off}
-        if k == 0:  # nothing above the baseline left: a CPU without X86_V3 (or its kind) whole
-            env |= {"GLIBC_TUNABLES": GLIBC_WITHOUT_V3, "OPENCV_CPU_DISABLE": OPENCV_WITHOUT_V3}
-        out.append((f"numpy without {off}" + (", C library and OpenCV without FMA and AVX2" if k == 0 else ""), env))
+        out.append((f"numpy without {off}", {"NPY_DISABLE_CPU_FEATURES": off}))
+        if k == 0:  # nothing above numpy's baseline left: then a CPU without X86_V3 (or its kind) whole
+            out.append((f"numpy without {off}, C library and OpenCV without FMA and AVX2",
+                        {"NPY_DISABLE_CPU_FEATURES": off, "GLIBC_TUNABLES": GLIBC_WITHOUT_V3,
+                         "OPENCV_CPU_DISABLE": OPENCV_WITHOUT_V3}))
     return out
 
 
@@ -77,17 +78,18 @@ def test_the_levels_go_from_this_cpu_down_to_the_baseline():
     dispatched = ["X86_V3", "X86_V4", "AVX512_ICL", "AVX512_SPR"]
     every = levels(dispatched, {"X86_V3": True, "X86_V4": True, "AVX512_ICL": True, "AVX512_SPR": False})
     assert [env.get("NPY_DISABLE_CPU_FEATURES") for _, env in every] == [
-        None, "AVX512_ICL AVX512_SPR", "X86_V4 AVX512_ICL AVX512_SPR", "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"]
+        None, "AVX512_ICL AVX512_SPR", "X86_V4 AVX512_ICL AVX512_SPR", "X86_V3 X86_V4 AVX512_ICL AVX512_SPR",
+        "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"]
     assert "GLIBC_TUNABLES" in every[-1][1] and not any("GLIBC_TUNABLES" in env for _, env in every[:-1])
     assert [env.get("NPY_DISABLE_CPU_FEATURES") for _, env in levels(dispatched, {"X86_V3": True})] == [
-        None, "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"]
+        None, "X86_V3 X86_V4 AVX512_ICL AVX512_SPR", "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"]
     assert levels(dispatched, {}) == [("this CPU", {})]  # a baseline CPU plays itself only
 
 
 @pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="the levels are x86-64's")
 def test_the_golden_runs_hold_at_every_cpu_level():
     plays = _this_machine()
-    assert len(plays) >= 2, f"this CPU has none of numpy's dispatched groups: {plays}"
+    assert len(plays) >= 3, f"this CPU has none of numpy's dispatched groups: {plays}"
     children = {}
     for name, env in plays:  # all at once: the machine's cores share them
         environment = {k: v for k, v in os.environ.items()
@@ -101,11 +103,10 @@ def test_the_golden_runs_hold_at_every_cpu_level():
         found[name] = json.loads(out.splitlines()[-1])
     own = found["this CPU"]
     for name, (_, env) in zip(found, plays):
-        robots_differ = "GLIBC_TUNABLES" in env  # MuJoCo's maths is the C library's: not bit for bit there
-        same = [run for run in own if run.startswith("woods2") or not robots_differ]
-        assert same and {run: found[name][run] for run in same} == {run: own[run] for run in same}, (
-            f"at the level '{name}' these runs differ from this CPU's in their last bits: "
-            f"{[run for run in same if found[name][run] != own[run]]}")
+        if "GLIBC_TUNABLES" in env:  # the C library's own maths differs there: the data's tolerance only
+            continue
+        assert found[name] == own, (f"at the level '{name}' these runs differ from this CPU's in their last "
+                                    f"bits: {[run for run in own if found[name][run] != own[run]]}")
 
 
 if __name__ == "__main__":

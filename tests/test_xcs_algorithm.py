@@ -421,20 +421,18 @@ def test_accuracy_at_and_below_epsilon_0():
     assert xcs.pop.fitness[c2] == pytest.approx(0.5818182, abs=1e-6)
 
 
-def test_the_accuracy_power_is_made_of_multiplications_for_an_integer_nu():
-    """x ** -nu by products, rounded as IEEE 754 says on every CPU (numpy's vector power is the
-    CPU's: tests/test_cross_cpu.py); another exponent by the C library's pow, element by element."""
+def test_the_accuracy_power_is_the_c_librarys_pow_element_by_element():
+    """numpy's vector power is the CPU's (SVML with AVX-512: tests/test_cross_cpu.py); the
+    learner's is the C library's pow, which numpy calls on every other CPU."""
     import math
 
     from ics_lab.xcs.xcs import inverse_power
 
     x = np.random.default_rng(0).uniform(1.0, 100.0, 1000)
-    assert inverse_power(x, 5.0).tolist() == (1.0 / (x * ((x * x) * (x * x)))).tolist()
-    assert inverse_power(x, 1.0).tolist() == (1.0 / x).tolist()
+    assert inverse_power(x, 5.0).tolist() == [math.pow(v, -5.0) for v in x.tolist()]
+    assert inverse_power(x, 2.5).tolist() == [math.pow(v, -2.5) for v in x.tolist()]
     assert np.allclose(inverse_power(x, 5.0), x ** -5.0, rtol=1e-15, atol=0.0)
-    assert inverse_power(x, 2.5).tolist() == [math.pow(v, -2.5) for v in x]
-    assert inverse_power(x, 100.0).tolist() == [math.pow(v, -100.0) for v in x]  # past the products' range
-    assert inverse_power(x[:0], 5.0).size == 0
+    assert inverse_power(x[:0], 5.0).dtype == float and inverse_power(x[:0], 5.0).size == 0
 
 
 # ---------------------------------------------------------------------------

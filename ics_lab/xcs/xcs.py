@@ -38,31 +38,20 @@ if TYPE_CHECKING:
     from ics_lab.xcs.table import PopulationTable
 
 _ENCODE_CACHE_LIMIT = 1 << 16
-_MULTIPLIED_POWERS = 64  # integer exponents up to this are computed by multiplications
 _TAUGHT = ORIGIN_CODE["taught"]
 
 
 def inverse_power(x: np.ndarray, exponent: float) -> np.ndarray:
-    """``x ** -exponent`` for positive ``x``, with the same bits on every CPU.
+    """``x ** -exponent``, element by element with the C library's ``pow``.
 
     numpy computes a vector power with the CPU's vector maths where it has some (on a CPU with
-    AVX-512, Intel's SVML), which rounds the last place otherwise than the C library, so a run's
-    floats, and in time its decisions, would depend on the CPU. An integer exponent (the usual
-    nu = 5) is computed here by multiplications, each rounded as IEEE 754 prescribes on every
-    CPU, and any other one by the C library's ``pow`` element by element (the same on every
-    CPU for one C library).
+    AVX-512, Intel's SVML), which rounds the last place otherwise than the C library in about 5%
+    of cases, so a run's floats, and in time its decisions, depended on whether the CPU has
+    AVX-512. The C library's ``pow`` is what numpy itself calls on every other CPU, so this
+    gives the bits numpy gave there. (glibc takes other code for ``pow`` on a CPU without FMA,
+    which may round a hard case otherwise: see the README on what holds across machines.)
     """
-    n = int(exponent)
-    if n == exponent and 0 < n <= _MULTIPLIED_POWERS:
-        result, base = None, x
-        while True:  # binary powering: x**5 = x * (x*x)**2
-            if n & 1:
-                result = base if result is None else result * base
-            n >>= 1
-            if not n:
-                return 1.0 / result
-            base = base * base
-    return np.fromiter((math.pow(v, -exponent) for v in x.tolist()), dtype=float, count=len(x))
+    return np.array([math.pow(v, -exponent) for v in x.tolist()], dtype=float)
 
 
 @dataclass(frozen=True)
