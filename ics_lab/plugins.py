@@ -20,18 +20,28 @@ Two places are searched, once per process:
 A plug-in is known by its class's ``name``, not by the entry point's. A folder file or
 an entry point that fails to load is an error naming it; so are two plug-ins with one name.
 
+Looking one plug-in up by name (``load_task``, ``load_teacher``, a teacher spec) is lazy: the
+folders' files are read as source, not imported, to learn which file defines which name (a
+class statement with ``name = "..."`` in its body), and only the file of the plug-in asked
+for is imported. So a Woods2 run imports no MuJoCo. A name not found that way (an entry
+point's, or one that is not a plain string in its class) is looked up by the full search
+above, which also gives its errors; ``tasks()`` and ``teachers()`` are the full search.
+
 Teachers are given as specs: ``name``, ``name:value`` (the first parameter) or
 ``name:key=value:key=value`` (``noisy:0.2``, ``noisy:rate=0.2:base=oracle``).
 """
 
 from __future__ import annotations
 
+import ast
 import importlib
 import importlib.metadata
+import importlib.util
 import inspect
 import pkgutil
 from dataclasses import dataclass
 from functools import cache
+from pathlib import Path
 from types import ModuleType
 from typing import Any
 
@@ -116,11 +126,92 @@ def _from_entry_point(ep: importlib.metadata.EntryPoint, base: type) -> list[typ
     return [obj]
 
 
+def _folder_files(package: str) -> list[pkgutil.ModuleInfo]:
+    """The plug-in files of a folder package, by name (``_*.py`` are its helpers)."""
+    pkg = importlib.import_module(package)
+    return [info for info in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda m: m.name)
+            if not info.name.startswith("_")]
+
+
+def _import_folder_file(package: str, module: str) -> ModuleType:
+    try:
+        return importlib.import_module(f"{package}.{module}")
+    except IcsLabError:
+        raise
+    except Exception as exc:  # a broken plug-in file must say which file it is
+        raise IcsLabError(
+            f"{package.split('.')[-1]}/{module}.py failed to import ({exc.__class__.__name__}: {exc}); "
+            "fix or remove that file"
+        ) from exc
+
+
+def _declared_names(source: str) -> dict[str, str]:
+    """plug-in name -> class name, for the classes of a file's source whose body sets
+    ``name = "..."`` to a plain string (read, not run)."""
+    try:
+        tree = ast.parse(source)
+    except SyntaxError:
+        return {}  # importing the file says what is wrong with it
+    out = {}
+    for node in tree.body:
+        if not isinstance(node, ast.ClassDef):
+            continue
+        for statement in node.body:
+            target = statement.targets[0] if isinstance(statement, ast.Assign) and len(statement.targets) == 1 \
+                else getattr(statement, "target", None) if isinstance(statement, ast.AnnAssign) else None
+            value = getattr(statement, "value", None)
+            if isinstance(target, ast.Name) and target.id == "name" and isinstance(value, ast.Constant) \
+                    and isinstance(value.value, str) and value.value:
+                out.setdefault(value.value, node.name)
+    return out
+
+
+@cache
+def _folder_index(package: str) -> dict[str, tuple[str, str]]:
+    """plug-in name -> (file's module name, class name) in a folder, from the files' source."""
+    index: dict[str, tuple[str, str]] = {}
+    for info in _folder_files(package):
+        path = Path(getattr(info.module_finder, "path", "")) / f"{info.name}.py"
+        try:
+            source = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError):
+            continue  # not a plain file (a zip, a package): the full search finds it
+        for name, class_name in _declared_names(source).items():
+            index.setdefault(name, (info.name, class_name))
+    return index
+
+
+def _find(package: str, base: type, name: str) -> type | None:
+    """The plug-in ``name`` of one kind, importing only its file where the folder's source
+    names it; else from the full search (None: there is no such plug-in)."""
+    where = _folder_index(package).get(name)
+    if where is not None:
+        module = _import_folder_file(package, where[0])
+        cls = getattr(module, where[1], None)
+        if _is_plugin(cls, base) and cls.name == name and cls.__module__ == module.__name__:
+            return cls
+    return _classes(package, base).get(name)
+
+
+def plugin_sources() -> list[Path]:
+    """The source files of the entry points' plug-ins (the folders' are the package's own),
+    found without running them: what a run's code fingerprint covers besides the package."""
+    out = []
+    for group in ("ics_lab.tasks", "ics_lab.teachers"):
+        for ep in importlib.metadata.entry_points(group=group):
+            try:
+                spec = importlib.util.find_spec(ep.value.split(":")[0].strip())
+            except (ImportError, ValueError):
+                continue  # a broken entry point: looking it up by name says so
+            if spec is not None and spec.origin and Path(spec.origin).is_file():
+                out.append(Path(spec.origin).resolve())
+    return sorted(set(out))
+
+
 @cache
 def _classes(package: str, base: type) -> dict[str, type]:
     """Every plug-in of one kind: the folder ``package``'s, then those of the entry-point
     group of the same name (``ics_lab.tasks``, ``ics_lab.teachers``)."""
-    pkg = importlib.import_module(package)
     folder = package.split(".")[-1]
     found: dict[str, type] = {}
     origin: dict[str, str] = {}  # name -> where it came from, for the error on two of one name
@@ -134,18 +225,8 @@ def _classes(package: str, base: type) -> dict[str, type]:
         found.setdefault(cls.name, cls)
         origin.setdefault(cls.name, where)
 
-    for info in sorted(pkgutil.iter_modules(pkg.__path__), key=lambda m: m.name):
-        if info.name.startswith("_"):
-            continue
-        try:
-            module = importlib.import_module(f"{package}.{info.name}")
-        except IcsLabError:
-            raise
-        except Exception as exc:  # a broken plug-in file must say which file it is
-            raise IcsLabError(
-                f"{folder}/{info.name}.py failed to import ({exc.__class__.__name__}: {exc}); "
-                "fix or remove that file"
-            ) from exc
+    for info in _folder_files(package):
+        module = _import_folder_file(package, info.name)
         for cls in _defined_in(module, base, f"{folder}/{info.name}.py"):
             add(cls, f"{folder}/{info.name}.py")
     entry_points = importlib.metadata.entry_points(group=package)
@@ -164,10 +245,20 @@ def teachers() -> dict[str, type[Teacher]]:
 
 
 def load_task(name: str) -> type[Task]:
-    known = tasks()
-    if name not in known:
-        raise UnknownNameError(f"unknown task {name!r}: {did_you_mean(name, list(known))} (ics-lab tasks lists them)")
-    return known[name]
+    """The task named ``name``, importing no other plug-in where it can."""
+    cls = _find("ics_lab.tasks", Task, name)
+    if cls is None:
+        raise UnknownNameError(f"unknown task {name!r}: {did_you_mean(name, list(tasks()))} (ics-lab tasks lists them)")
+    return cls
+
+
+def load_teacher(name: str) -> type[Teacher]:
+    """The teacher named ``name``, importing no other plug-in where it can."""
+    cls = _find("ics_lab.teachers", Teacher, name)
+    if cls is None:
+        raise UnknownNameError(
+            f"unknown teacher {name!r}: {did_you_mean(name, list(teachers()))} (ics-lab teachers lists them)")
+    return cls
 
 
 @dataclass(frozen=True)
@@ -179,7 +270,7 @@ class TeacherSpec:
     params: dict[str, Any]
 
     def build(self, task: Task, rng: np.random.Generator, robot: int = 0) -> Teacher:
-        cls = teachers()[self.name]
+        cls = load_teacher(self.name)
         teacher = cls(task, rng, robot=robot, **self.params)
         teacher.spec = self.text
         return teacher
@@ -232,12 +323,7 @@ def parse_teacher(text: str) -> TeacherSpec:
     """``noisy:0.2`` -> TeacherSpec('noisy', {'rate': 0.2}); errors name the spec and the fix."""
     text = text.strip()
     name, *parts = text.split(":")
-    known = teachers()
-    if name not in known:
-        raise UnknownNameError(
-            f"unknown teacher {name!r}: {did_you_mean(name, list(known))} (ics-lab teachers lists them)"
-        )
-    cls = known[name]
+    cls = load_teacher(name)
     names = list(cls.params)
     params: dict[str, Any] = {}
     for position, part in enumerate(parts):

@@ -69,12 +69,12 @@ def package_fingerprint() -> str:
 
 def code_fingerprint(*objects: object) -> str:
     """The package's fingerprint, extended by the source files of ``objects`` (task and
-    teacher classes) that live outside the package."""
+    teacher classes, or the paths of their files) that live outside the package."""
     inside = _package_files()
     extra = []
     for obj in objects:
         try:
-            source = Path(inspect.getsourcefile(obj) or "").resolve()
+            source = (obj if isinstance(obj, Path) else Path(inspect.getsourcefile(obj) or "")).resolve()
         except TypeError:
             continue
         if source.is_file() and source not in inside:

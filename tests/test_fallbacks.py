@@ -211,6 +211,55 @@ def test_the_shipped_plugins_still_load():
         plugins._classes.__wrapped__("ics_lab.teachers", Teacher))
 
 
+def test_a_plugin_asked_for_by_name_imports_its_own_file_only(tmp_path, monkeypatch):
+    """The look-up reads the folder's source for the name and imports that file alone: a
+    broken file beside it stays unimported (the full search still says it is broken)."""
+    import sys
+
+    from ics_lab import plugins
+    from ics_lab.errors import IcsLabError
+
+    package = _plugin_package(tmp_path, monkeypatch, {
+        "coin": "from ics_lab.task import Task\n\n\nclass Coin(Task):\n    name = 'coin'\n" + _CONCRETE,
+        "heavy": "raise ImportError('this file needs a library that is not installed')\n"
+                 "from ics_lab.task import Task\n\n\nclass Heavy(Task):\n    name = 'heavy'\n" + _CONCRETE,
+        "computed": "from ics_lab.task import Task\nNAME = 'dice'\n\n\nclass Dice(Task):\n    name = NAME\n"
+                    + _CONCRETE})
+    assert plugins._folder_index(package) == {"coin": ("coin", "Coin"), "heavy": ("heavy", "Heavy")}
+    found = plugins._find(package, Task, "coin")
+    assert found.name == "coin" and f"{package}.coin" in sys.modules and f"{package}.heavy" not in sys.modules
+    with pytest.raises(IcsLabError, match=r"heavy.py failed to import \(ImportError: this file needs"):
+        plugins._find(package, Task, "heavy")
+    with pytest.raises(IcsLabError, match=r"heavy.py failed to import"):  # a name the source does not show
+        plugins._find(package, Task, "dice")  # is looked up by the full search, which imports every file
+
+
+def test_a_woods2_run_imports_no_physics_and_no_camera_library(tmp_path):
+    """ics-lab run woods2 loads the Woods2 task and its teacher only: no MuJoCo, dm_control,
+    OpenCV (nor scipy, which only statistics of many runs need)."""
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom ics_lab.cli import main\n"
+            f"code = main(['run', 'woods2', '--teacher', 'noisy:0.2', '--problems', '2', '--out', {str(tmp_path / 'r')!r}])\n"
+            "print(sorted(m for m in ('mujoco', 'dm_control', 'cv2', 'scipy', 'rerun') if m in sys.modules), code)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == "[] 0", proc.stdout
+    assert (tmp_path / "r" / "run.json").is_file()
+
+
+def test_python_dash_m_ics_lab_is_the_command():
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "ics_lab", "tasks"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and "woods2" in proc.stdout and "wall_follow" in proc.stdout, proc.stderr
+    proc = subprocess.run([sys.executable, "-m", "ics_lab", "run", "woods2", "--out", "x", "--no-such-flag"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2 and "--no-such-flag" in proc.stderr and "Traceback" not in proc.stderr
+
+
 # -- greedy ties: agreement judges the policy the learner follows ---------------------------
 
 

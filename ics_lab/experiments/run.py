@@ -37,7 +37,7 @@ from ics_lab.ics.rgc import CONDITIONS, RuleGeneration
 from ics_lab.ics.session import Session
 from ics_lab.ics.triggers import TRIGGERS, PaperTiming, TeachingBudget, make_trigger
 from ics_lab.options import OptionSpec, convert, split_pair
-from ics_lab.plugins import load_task, parse_teacher, parse_teachers, teacher_parts
+from ics_lab.plugins import load_task, load_teacher, parse_teacher, parse_teachers, teacher_parts
 from ics_lab.task import Robot, Task
 from ics_lab.xcs import XCS, RandomCovering, XCSConfig
 
@@ -280,9 +280,9 @@ def xcs_overrides(pairs: list[str]) -> dict[str, Any]:
 
 @functools.cache
 def _code() -> dict[str, Any]:
-    from ics_lab.plugins import tasks, teachers
+    from ics_lab.plugins import plugin_sources
 
-    return provenance(*tasks().values(), *teachers().values())
+    return provenance(*plugin_sources())
 
 
 def computed_with(spec: RunSpec | None = None) -> dict[str, Any]:
@@ -311,8 +311,6 @@ def teacher_inputs(text: str) -> dict[str, Path]:
     """The files that the teachers of a ``--teacher`` text read (``Teacher.input_files``), keyed
     ``teacher.PARAM`` (one spec for every robot), ``teacher.ROBOT.PARAM`` (robots named) or
     ``teacher.K.PARAM`` (the K-th of several specs in order)."""
-    from ics_lab.plugins import teachers
-
     parts = teacher_parts(text)
     found: dict[str, Path] = {}
     for k, part in enumerate(parts):
@@ -324,7 +322,7 @@ def teacher_inputs(text: str) -> dict[str, Path]:
             parsed = parse_teacher(part)
         except IcsLabError:  # not a teacher (the run refuses it): nothing it reads
             continue
-        for param, path in teachers()[parsed.name].input_files(parsed.params).items():
+        for param, path in load_teacher(parsed.name).input_files(parsed.params).items():
             found[f"teacher.{label}{param}"] = path
     return found
 

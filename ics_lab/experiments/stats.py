@@ -9,7 +9,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from scipy import stats
 
 RESAMPLES = 9999
 
@@ -30,6 +29,7 @@ def bootstrap_interval(samples: np.ndarray | list[float], level: float = 0.95, r
         return mean, float("nan"), float("nan")
     if np.all(x == x[0]):
         return mean, mean, mean
+    from scipy import stats  # imported when a statistic is asked for: it takes a second
     result = stats.bootstrap((x,), np.mean, confidence_level=level, n_resamples=resamples, method="percentile",
                              random_state=np.random.default_rng(seed), vectorized=True)
     return mean, float(result.confidence_interval.low), float(result.confidence_interval.high)
@@ -51,6 +51,7 @@ def _two_sample_interval(a: np.ndarray, b: np.ndarray, statistic: Callable[..., 
         return value, float("nan"), float("nan")
     if np.all(a == a[0]) and np.all(b == b[0]):
         return value, value, value
+    from scipy import stats  # imported when a statistic is asked for: it takes a second
     result = stats.bootstrap((a, b), statistic, confidence_level=level, n_resamples=resamples, method="percentile",
                              random_state=np.random.default_rng(seed), vectorized=True)
     return value, float(result.confidence_interval.low), float(result.confidence_interval.high)
@@ -109,6 +110,7 @@ def mann_whitney(a: np.ndarray | list[float], b: np.ndarray | list[float]) -> di
                 "rank_biserial": float("nan")}
     if np.all(np.concatenate([a, b]) == a[0]):  # nothing to tell apart
         return {**out, "U": a.size * b.size / 2, "p": 1.0, "prob_a_greater": 0.5, "rank_biserial": 0.0}
+    from scipy import stats  # imported when a statistic is asked for: it takes a second
     test = stats.mannwhitneyu(a, b, alternative="two-sided")
     prob = float(test.statistic) / (a.size * b.size)
     return {**out, "U": float(test.statistic), "p": float(test.pvalue), "prob_a_greater": prob,

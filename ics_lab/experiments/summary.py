@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 import pyarrow as pa
-from scipy import stats
 
 from ics_lab.errors import ConfigError, FileFormatError
 
@@ -47,6 +46,8 @@ def mean_interval(samples: np.ndarray, level: float = 0.95) -> tuple[float, floa
     mean = float(samples.mean())
     if samples.size == 1:
         return mean, mean, mean
+    from scipy import stats  # imported when an interval is asked for: it takes a second
+
     half = float(stats.t.ppf(0.5 + level / 2, samples.size - 1) * samples.std(ddof=1) / np.sqrt(samples.size))
     return mean, mean - half, mean + half
 

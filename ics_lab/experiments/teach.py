@@ -41,7 +41,7 @@ from ics_lab.experiments.run import RunResult, RunSpec, append_rows, build, popu
 from ics_lab.experiments.teaching_log import FILE, TeachingLog
 from ics_lab.files import FolderLock
 from ics_lab.ics.interactive import InteractiveSession
-from ics_lab.plugins import parse_teacher, teacher_parts, teachers
+from ics_lab.plugins import load_teacher, parse_teacher, teacher_parts, teachers
 from ics_lab.teacher import PersonTeacher
 
 VIEWS = ("sensors", "world")
@@ -102,7 +102,7 @@ class TeachResult:
 def person_spec(text: str) -> None:
     """Refuse a teacher that is not a person's device (a scripted one belongs to ics-lab run)."""
     spec = parse_teacher(text)
-    if not issubclass(teachers()[spec.name], PersonTeacher):
+    if not issubclass(load_teacher(spec.name), PersonTeacher):
         people = sorted(n for n, c in teachers().items() if issubclass(c, PersonTeacher))
         raise ConfigError(f"--teacher {text!r} is not a person's device: teach with {' or '.join(people)} "
                           "(ics-lab run runs scripted teachers)")
@@ -120,7 +120,7 @@ def _teachers_text(names: list[str], person: int, person_text: str, others: str)
         raise ConfigError(f"--others {others!r} gives {len(parts)} teachers for the {len(rest)} other robots "
                           f"({', '.join(rest) or 'none'}): give one for all, or one per robot joined by +")
     for part in parts:
-        if issubclass(teachers()[parse_teacher(part).name], PersonTeacher):
+        if issubclass(load_teacher(parse_teacher(part).name), PersonTeacher):
             raise ConfigError(f"--others {others!r}: one person teaches one robot; give the others scripted "
                               "teachers or none")
     if len(names) == 1:
