@@ -316,10 +316,10 @@ def test_rays_without_a_reach_are_a_clear_error(tmp_path, monkeypatch):
         run(ROBOT, tmp_path, record=True)
 
 
-def test_readme_recording_example_runs(tmp_path, robot_recording):
-    text = (ROOT / "README.md").read_text()
+def test_the_recording_example_of_the_docs_runs(tmp_path, robot_recording):
+    text = (ROOT / "docs" / "recording.md").read_text()
     block = re.search(r"<!-- example: recording -->\s*```python\n(.*?)```", text, re.S)
-    assert block, "the README lost its example of reading a recording"
+    assert block, "docs/recording.md lost its example of reading a recording"
     run(ROBOT, tmp_path / "runs" / "wf-rec", record=True)
     proc = subprocess.run([sys.executable, "-c", block.group(1)], cwd=tmp_path, capture_output=True, text=True,
                           env={**os.environ, "PYTHONPATH": str(ROOT)})

@@ -1,4 +1,5 @@
-"""The README's promises: its XCS example runs as printed, and CI calls its test command."""
+"""The documentation's promises: the XCS example of docs/xcs.md runs as printed, and CI calls the
+README's test command."""
 
 from __future__ import annotations
 
@@ -13,23 +14,26 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 
+XCS_PAGE = ROOT / "docs" / "xcs.md"
+
+
 def _example() -> str:
-    text = (ROOT / "README.md").read_text()
+    text = XCS_PAGE.read_text()
     marker = text.index("<!-- example: xcs -->")
     block = re.search(r"```python\n(.*?)```", text[marker:], re.S)
-    assert block, "the README lost its XCS example"
+    assert block, "docs/xcs.md lost its XCS example"
     return block.group(1)
 
 
-def test_readme_xcs_example_runs(tmp_path):
+def test_the_xcs_example_of_the_docs_runs_as_printed(tmp_path):
     proc = subprocess.run([sys.executable, "-c", _example()], cwd=tmp_path, capture_output=True, text=True,
                           env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert proc.returncode == 0, proc.stderr
     accuracy = float(re.search(r"greedy accuracy over the last 1000 tests: ([0-9.]+)", proc.stdout).group(1))
     assert accuracy > 0.95  # the 6-multiplexer is solved
     assert "macroclassifiers" in proc.stdout and (tmp_path / "mux.npz").is_file()
-    # as printed: the README's own words on what it prints
-    claimed = re.search(r"It prints an accuracy of ([0-9.]+)", (ROOT / "README.md").read_text()).group(1)
+    # as printed: the page's own words on what it prints
+    claimed = re.search(r"It prints an accuracy of ([0-9.]+)", XCS_PAGE.read_text()).group(1)
     assert re.search(r"greedy accuracy over the last 1000 tests: ([0-9.]+)", proc.stdout).group(1) == claimed
     # the rules printed are the saved population's, and they are the multiplexer's: a rule that
     # predicts the full payoff without error advocates the right action on every input it
