@@ -61,7 +61,7 @@ from ics_lab.sensing.encoders import IrLevels
 from ics_lab.sensing.soccer_vision import TEAM_RGBA, SoccerEncoder, SoccerVision, other
 from ics_lab.sim.world import BODY_RADIUS, IR_NAMES, IR_RANGE, World
 from ics_lab.task import LIMIT, Robot, Task
-from ics_lab.teachers.soccer import goalkeeper_action, striker_action
+from ics_lab.tasks._soccer_moves import goalkeeper_action, striker_action
 
 SPEED = 6.0  # rad/s, as wall_follow
 ACTIONS = {  # name: (left, right) wheel speed
@@ -192,7 +192,7 @@ class Soccer(Task):
         return self.sim.ball_position()
 
     def _scripted(self, player: int) -> int:
-        """The scripted side plays the striker and goalkeeper teachers' moves."""
+        """The scripted side plays the striker's and the goalkeeper's moves (tasks/_soccer_moves.py)."""
         pose, ball = self.sim.pose(player), self.ball()
         if self.role(player) == "goalkeeper":
             return goalkeeper_action(pose, ball, self.own_goal(player))
