@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from ics_lab.experiments.run import RunSpec, run
+from ics_lab.runs.run import RunSpec, run
 
 
 def main(argv: list[str] | None = None) -> int:

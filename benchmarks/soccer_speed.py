@@ -41,8 +41,8 @@ def measure(teacher: str, pairs: int, seed: int, control_hz: float | None = None
     """Simulated seconds, wall seconds, teachings given and decisions per second of ``pairs``
     explore+exploit pairs (at the task's default decision rate, or ``control_hz`` with
     episodes of the same 30 s)."""
-    from ics_lab.experiments.driver import Driver
-    from ics_lab.experiments.run import RunSpec, build
+    from ics_lab.runs.driver import Driver
+    from ics_lab.runs.run import RunSpec, build
 
     options = dict(OPTIONS)
     if control_hz is not None:

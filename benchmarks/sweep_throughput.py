@@ -13,8 +13,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from ics_lab.experiments.run import RunSpec
-from ics_lab.experiments.sweep import Sweep, execute_sweep
+from ics_lab.runs.run import RunSpec
+from ics_lab.sweeps.sweep import Sweep, execute_sweep
 
 
 def main(argv: list[str] | None = None) -> int:

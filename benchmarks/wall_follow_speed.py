@@ -36,8 +36,8 @@ LINE = re.compile(r"^(\S+)\s.*real-time factor\s+([0-9.]+)x", re.M)
 
 
 def measure(encoder: str, pairs: int, arena: str, robots: int = 1) -> tuple[float, float]:
-    from ics_lab.experiments.driver import Driver
-    from ics_lab.experiments.run import RunSpec, build
+    from ics_lab.runs.driver import Driver
+    from ics_lab.runs.run import RunSpec, build
 
     spec = RunSpec("wall_follow", "wall_follower", seed=0, problems=pairs, teachings=100, steps_per_teaching=10,
                    task_options={"encoder": encoder, "arena": arena, "robots": robots})

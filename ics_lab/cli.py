@@ -1,4 +1,5 @@
-"""The ``ics-lab`` command. It parses, calls ``ics_lab.experiments``, and prints; no logic lives here."""
+"""The ``ics-lab`` command: it parses the arguments, calls the rooms below (runs, sweeps,
+populations, analysis, store) and prints what they return."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL
 from ics_lab.errors import ConfigError, IcsLabError
 
 if TYPE_CHECKING:
-    from ics_lab.experiments.run import RunSpec
+    from ics_lab.runs.run import RunSpec
 
 
 def _image_interval(text: str) -> int:
@@ -51,7 +52,7 @@ def _interval(args: argparse.Namespace, recording: bool) -> int:
 def _add_learning_options(p: argparse.ArgumentParser, defaults: dict[str, str] | None = None) -> None:
     """The learner's and the teaching options; ``defaults`` names the defaults a command sets
     otherwise than RunSpec (by option name, as its help shows them)."""
-    from ics_lab.experiments.run import TEACHING_OPTIONS
+    from ics_lab.runs.run import TEACHING_OPTIONS
 
     defaults = defaults or {}
     g = p.add_argument_group("learner and teaching")
@@ -70,14 +71,14 @@ def _add_learning_options(p: argparse.ArgumentParser, defaults: dict[str, str] |
 def _teaching_options(args: argparse.Namespace) -> dict:
     """The teaching options given on the command line, parsed as RunSpec declares them (the
     ones not given keep RunSpec's defaults)."""
-    from ics_lab.experiments.run import TEACHING_OPTIONS, teaching_value
+    from ics_lab.runs.run import TEACHING_OPTIONS, teaching_value
 
     return {option.name: teaching_value(grid, getattr(args, option.name), option.metadata["flag"])
             for grid, option in TEACHING_OPTIONS.items() if getattr(args, option.name) is not None}
 
 
 def _spec(args: argparse.Namespace, task: str, teacher: str = "none", seed: int = 0, problems: int = 1) -> RunSpec:
-    from ics_lab.experiments.run import RunSpec, task_options, xcs_overrides
+    from ics_lab.runs.run import RunSpec, task_options, xcs_overrides
 
     return RunSpec(task=task, teacher=teacher, seed=seed, problems=problems,
                    task_options=task_options(task, args.option), xcs=xcs_overrides(args.xcs),
@@ -85,7 +86,7 @@ def _spec(args: argparse.Namespace, task: str, teacher: str = "none", seed: int 
 
 
 def _task_spec(args: argparse.Namespace, task: str) -> RunSpec:
-    from ics_lab.experiments.run import RunSpec, task_options
+    from ics_lab.runs.run import RunSpec, task_options
 
     return RunSpec(task=task, task_options=task_options(task, args.option))
 
@@ -115,9 +116,10 @@ def _live(text: str | None) -> str | None:
 
 def cmd_run(args: argparse.Namespace) -> int:
     live, realtime = _live(args.live), _realtime(args.realtime)
-    from ics_lab.experiments.results import to_arrow
-    from ics_lab.experiments.run import population_files, run
-    from ics_lab.experiments.summary import format_final, format_summary, milestones_for, summarize
+    from ics_lab.store.results import to_arrow
+    from ics_lab.runs.run import run
+    from ics_lab.store.populations import population_files
+    from ics_lab.analysis.summary import format_final, format_summary, milestones_for, summarize
     from ics_lab.plugins import load_task
 
     spec = _spec(args, args.task, args.teacher, args.seed, args.problems)
@@ -162,7 +164,7 @@ TEACH_DEFAULTS = {"trigger": "any", "teachings": None, "steps_per_teaching": 1} 
 
 
 def cmd_teach(args: argparse.Namespace) -> int:
-    from ics_lab.experiments.teach import TeachSettings, teach
+    from ics_lab.runs.teach import TeachSettings, teach
 
     realtime = _realtime(args.realtime)
     live = None if args.live == "off" else _live(args.live)
@@ -224,7 +226,7 @@ def _teach_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from ics_lab.experiments.paper import reproduce
+    from ics_lab.sweeps.paper import reproduce
 
     try:
         text = reproduce(Path(args.out), teachers=args.teachers.split(","), seeds=args.seeds,
@@ -238,9 +240,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from ics_lab.experiments.compare import compare
-    from ics_lab.experiments.grid import parse_grid
-    from ics_lab.experiments.sweep import Sweep
+    from ics_lab.sweeps.compare import compare
+    from ics_lab.sweeps.grid import parse_grid
+    from ics_lab.sweeps.sweep import Sweep
 
     milestones = None
     if args.milestones:
@@ -277,7 +279,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _print_evaluation(spec: RunSpec, policies: list[str], episodes: int, seed: int, title: str = "") -> None:
-    from ics_lab.experiments.evaluate import evaluate
+    from ics_lab.populations.evaluate import evaluate
 
     results = {policy: evaluate(spec, policy, episodes=episodes, seed=seed) for policy in policies}
     several = len(next(iter(results.values()))) > 1
@@ -291,7 +293,7 @@ def _print_evaluation(spec: RunSpec, policies: list[str], episodes: int, seed: i
 
 
 def cmd_agree(args: argparse.Namespace) -> int:
-    from ics_lab.experiments.evaluate import compare_populations
+    from ics_lab.populations.evaluate import compare_populations
 
     n_states, matrix = compare_populations(_task_spec(args, args.task), args.populations, episodes=args.episodes,
                                            robot=args.robot)
@@ -302,7 +304,7 @@ def cmd_agree(args: argparse.Namespace) -> int:
 
 
 def cmd_differences(args: argparse.Namespace) -> int:
-    from ics_lab.experiments.differences import population_differences
+    from ics_lab.populations.differences import population_differences
     from ics_lab.mining.differences import Reliability, report
 
     if args.limit < 0:
@@ -364,7 +366,7 @@ def cmd_teachers(args: argparse.Namespace) -> int:
 
 
 def cmd_population(args: argparse.Namespace) -> int:
-    from ics_lab.experiments.run import load_population
+    from ics_lab.store.populations import load_population
 
     if args.limit < 0:
         raise ConfigError(f"--limit {args.limit}: use a number >= 0, or --all")
@@ -373,9 +375,10 @@ def cmd_population(args: argparse.Namespace) -> int:
 
 
 def cmd_rules(args: argparse.Namespace) -> int:
-    """ics-lab rules show|export|compact|basic: the logic is ics_lab.experiments.rules'."""
-    from ics_lab.experiments import rules
-    from ics_lab.experiments.run import task_options
+    """ics-lab rules show|export|compact|basic: the logic is ics_lab.populations.rules'."""
+    from ics_lab.populations import rules
+    from ics_lab.runs.run import task_options
+    from ics_lab.store.populations import load_rules
 
     options = task_options(args.task, args.option) if args.task else None
     if args.option and not args.task:
@@ -384,10 +387,10 @@ def cmd_rules(args: argparse.Namespace) -> int:
     if limit is not None and limit < 0:
         raise ConfigError(f"--limit {limit}: use a number >= 0, or --all")
     if args.rules_command == "show":
-        print(rules.show(rules.load_rules(args.source, args.robot, args.task, options), limit, args.full, args.sort,
+        print(rules.show(load_rules(args.source, args.robot, args.task, options), limit, args.full, args.sort,
                          label=args.source))
     elif args.rules_command == "export":
-        table = rules.load_rules(args.source, args.robot, args.task, options)
+        table = load_rules(args.source, args.robot, args.task, options)
         fmt = rules.export(table, args.out, args.format, force=args.force)
         print(f"wrote {args.out} ({fmt}): {len(table)} rules ({table.micro_size} micro)")
     elif args.rules_command == "compact":

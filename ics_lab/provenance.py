@@ -35,8 +35,8 @@ LIBRARIES = ("numpy", "mujoco", "dm-control")  # the numbers of a seed depend on
 
 PACKAGES = ("ics_lab", "ics_lab.tasks", "ics_lab.teachers", "ics_lab.models")
 # Modules that read finished runs and that no run imports: not part of the fingerprint.
-READERS = ("ics_lab/cli.py", "ics_lab/experiments/compare.py", "ics_lab/experiments/summary.py",
-           "ics_lab/experiments/stats.py", "ics_lab/experiments/plots.py")
+READERS = ("ics_lab/cli.py", "ics_lab/sweeps/compare.py", "ics_lab/analysis/summary.py",
+           "ics_lab/analysis/stats.py", "ics_lab/analysis/plots.py")
 
 
 def _package_files() -> dict[Path, str]:

@@ -37,14 +37,14 @@ class ReplayTeacher(Teacher):
     @classmethod
     def input_files(cls, params: dict[str, Any]) -> dict[str, Path]:
         """The session file (a folder's teaching.jsonl), as the teacher reads it."""
-        from ics_lab.experiments.teaching_log import session_file
+        from ics_lab.store.teaching_log import session_file
 
         path = session_file(params["session"]) if params.get("session") else None
         return {"session": path} if path is not None and path.is_file() else {}
 
     def __init__(self, task: Task, rng: np.random.Generator, robot: int = 0, **params: Any) -> None:
         super().__init__(task, rng, robot, **params)
-        from ics_lab.experiments.teaching_log import read_session
+        from ics_lab.store.teaching_log import read_session
 
         if not self.session:
             raise ConfigError("teacher replay needs a session file: replay:runs/NAME/teaching.jsonl (written by "

@@ -465,7 +465,7 @@ def test_mujoco_imported_first_without_a_backend_is_a_clear_error():
     windowed one, and the camera's failure says why and what to do (not a bare gladLoadGL)."""
     script = ("import mujoco\n"
               "from ics_lab.errors import SetupError\n"
-              "from ics_lab.experiments.run import RunSpec, run\n"
+              "from ics_lab.runs.run import RunSpec, run\n"
               "try:\n"
               "    run(RunSpec('wall_follow', problems=1, task_options={'encoder': 'ir+camera', 'episode_steps': 3}))\n"
               "except SetupError as exc:\n"

@@ -15,11 +15,11 @@ import pyarrow.parquet as pq
 import pytest
 
 from ics_lab.errors import ConfigError, IcsLabError, UnknownNameError
-from ics_lab.experiments.compare import compare
-from ics_lab.experiments.run import RunSpec
-from ics_lab.experiments.stats import bootstrap_interval, holm, mann_whitney
-from ics_lab.experiments.grid import parse_grid
-from ics_lab.experiments.sweep import Sweep
+from ics_lab.sweeps.compare import compare
+from ics_lab.runs.run import RunSpec
+from ics_lab.analysis.stats import bootstrap_interval, holm, mann_whitney
+from ics_lab.sweeps.grid import parse_grid
+from ics_lab.sweeps.sweep import Sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = Sweep(RunSpec("woods2", problems=30), ("none", "oracle"), 2)
@@ -106,8 +106,8 @@ def _hand_table():
 
 
 def test_summary_and_tests_of_a_hand_made_table():
-    from ics_lab.experiments.compare import format_comparison, pairwise_tests
-    from ics_lab.experiments.summary import summarize
+    from ics_lab.sweeps.compare import format_comparison, pairwise_tests
+    from ics_lab.analysis.summary import summarize
 
     def bootstrap_summary(table, metrics, milestones):
         return summarize(table, metrics, milestones, interval="bootstrap")
@@ -131,7 +131,7 @@ def test_summary_and_tests_of_a_hand_made_table():
 
 
 def test_difference_interval_by_hand():
-    from ics_lab.experiments.stats import difference_interval
+    from ics_lab.analysis.stats import difference_interval
 
     a, b = [1.00, 1.01, 1.02, 1.03, 1.04], [2.00, 2.01, 2.02, 2.03, 2.04]
     difference, low, high = difference_interval(a, b)
@@ -147,8 +147,8 @@ def test_difference_interval_by_hand():
 
 
 def test_the_tests_carry_the_difference_of_the_means_and_the_text_prints_it():
-    from ics_lab.experiments.compare import format_comparison, pairwise_tests
-    from ics_lab.experiments.summary import summarize
+    from ics_lab.sweeps.compare import format_comparison, pairwise_tests
+    from ics_lab.analysis.summary import summarize
 
     table = _hand_table()
     (row,) = pairwise_tests(table, "steps", (60,), lower_is_better=True)
@@ -159,7 +159,7 @@ def test_the_tests_carry_the_difference_of_the_means_and_the_text_prints_it():
 
 
 def test_every_problem_counts_explore_and_exploit_in_the_order_they_ran():
-    from ics_lab.experiments.summary import run_curves, summarize
+    from ics_lab.analysis.summary import run_curves, summarize
 
     table = _hand_table()  # x = the problem number in both the explore and the exploit row
     exploit = run_curves(table, "x")[("", "", "a")]["curves"]
@@ -193,8 +193,8 @@ def _learning_steps_table():
 
 
 def test_learning_steps_compare_learners_at_equal_experience():
-    from ics_lab.experiments.compare import format_comparison, pairwise_tests
-    from ics_lab.experiments.summary import moving_average, run_curves, summarize
+    from ics_lab.sweeps.compare import format_comparison, pairwise_tests
+    from ics_lab.analysis.summary import moving_average, run_curves, summarize
 
     table = _learning_steps_table()
     found = run_curves(table, "steps", count="steps", window=5)
@@ -211,7 +211,7 @@ def test_learning_steps_compare_learners_at_equal_experience():
     # the teaching effort at step k is that of the last exploit problem run by then
     assert found[("", "", "a")]["teachings"][0, 9] == 5 and found[("", "", "a")]["taught_steps"][1, 8] == 3
     # the learning steps so far: 2 (run 1: 3) a problem pair, an explore row counting its own
-    from ics_lab.experiments.summary import learning_steps
+    from ics_lab.analysis.summary import learning_steps
 
     per_row = learning_steps(table)
     assert per_row[:4].tolist() == [2.0, 2.0, 4.0, 4.0] and per_row[40:42].tolist() == [3.0, 3.0]
@@ -228,8 +228,8 @@ def test_learning_steps_compare_learners_at_equal_experience():
 
 
 def test_compare_counts_learning_steps_and_refuses_a_milestone_no_run_reaches(small_sweep):
-    from ics_lab.experiments.results import read_table
-    from ics_lab.experiments.summary import run_curves
+    from ics_lab.store.results import read_table
+    from ics_lab.analysis.summary import run_curves
 
     out, _ = small_sweep
     text = compare(SMALL, out, workers=1, quiet=True, count="steps")  # the runs are kept: no run again
@@ -245,7 +245,7 @@ def test_compare_counts_learning_steps_and_refuses_a_milestone_no_run_reaches(sm
 def test_stuck_problems_are_counted_apart_by_steps_to_goal():
     import pyarrow as pa
 
-    from ics_lab.experiments.summary import metric_values
+    from ics_lab.analysis.summary import metric_values
 
     table = pa.table({"steps": [3, 50, 2, 50], "goal": [True, False, True, False]})
     values = metric_values(table, "steps_to_goal")
@@ -445,7 +445,7 @@ def test_workers_of_a_killed_sweep_end_quietly(tmp_path):
 
 
 def test_a_failed_run_is_reported_and_redone(tmp_path, monkeypatch):
-    import ics_lab.experiments.backends as backends
+    import ics_lab.sweeps.backends as backends
 
     real = backends.run
 
@@ -569,7 +569,7 @@ def test_held_out_seeds_are_a_range(tmp_path, capsys):
 
 
 def test_ratio_interval_by_hand():
-    from ics_lab.experiments.stats import ratio_interval
+    from ics_lab.analysis.stats import ratio_interval
 
     a, b = [1.00, 1.01, 1.02, 1.03, 1.04], [2.00, 2.01, 2.02, 2.03, 2.04]
     ratio, low, high = ratio_interval(a, b)
@@ -587,8 +587,8 @@ def test_ratio_interval_by_hand():
 
 
 def test_the_tests_carry_the_ratio_of_the_means_and_the_text_prints_it_where_it_means_something():
-    from ics_lab.experiments.compare import format_comparison, pairwise_tests
-    from ics_lab.experiments.summary import summarize
+    from ics_lab.sweeps.compare import format_comparison, pairwise_tests
+    from ics_lab.analysis.summary import summarize
 
     table = _hand_table()
     (row,) = pairwise_tests(table, "steps", (60,), lower_is_better=True)

@@ -23,7 +23,7 @@ import pytest
 
 from ics_lab import checks, plugins
 from ics_lab.errors import IcsLabError
-from ics_lab.experiments.run import task_options
+from ics_lab.runs.run import task_options
 
 REPO = Path(__file__).resolve().parents[1]
 TASKS = plugins.tasks()

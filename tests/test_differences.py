@@ -11,7 +11,7 @@ import pytest
 
 from ics_lab import cli
 from ics_lab.errors import InputError
-from ics_lab.experiments.run import RunSpec, run
+from ics_lab.runs.run import RunSpec, run
 from ics_lab.mining.differences import (
     ABSENT,
     GENERAL,

@@ -14,7 +14,7 @@ import pytest
 
 import ics_lab.display.rerun as rerun_recorder
 from ics_lab.display.read import Recording
-from ics_lab.experiments.run import RunSpec, run
+from ics_lab.runs.run import RunSpec, run
 from ics_lab.sim.world import SimulationError
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -10,9 +10,9 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from ics_lab.experiments.results import to_arrow
-from ics_lab.experiments.run import RunSpec, run
-from ics_lab.experiments.summary import mean_interval, moving_average, summarize
+from ics_lab.store.results import to_arrow
+from ics_lab.runs.run import RunSpec, run
+from ics_lab.analysis.summary import mean_interval, moving_average, summarize
 
 REQUIRED = ("run_id", "task", "teacher", "seed", "problem", "mode", "steps", "reward", "system_error",
             "macro_size", "micro_size", "teachings")
@@ -145,7 +145,7 @@ def test_plugins_are_found_outside_the_repository(tmp_path):
 
 
 def test_reproduce_writes_tables_and_plots(tmp_path):
-    from ics_lab.experiments.paper import reproduce
+    from ics_lab.sweeps.paper import reproduce
 
     text = reproduce(tmp_path / "paper", seeds=2, problems=20, workers=1, quiet=True)
     assert "k=20" in text and "oracle" in text and "none" in text
@@ -158,7 +158,7 @@ def test_reproduce_writes_tables_and_plots(tmp_path):
 
 def test_reproduce_checks_every_teacher_before_running(tmp_path):
     from ics_lab.errors import ConfigError
-    from ics_lab.experiments.paper import reproduce
+    from ics_lab.sweeps.paper import reproduce
 
     with pytest.raises(ConfigError, match="out of range"):
         reproduce(tmp_path / "paper", teachers=("none", "noisy:rate=2"), seeds=1, problems=5, workers=1)
@@ -167,7 +167,7 @@ def test_reproduce_checks_every_teacher_before_running(tmp_path):
 
 def test_population_keeps_its_covering(tmp_path):
     from ics_lab.errors import ConfigError
-    from ics_lab.experiments.run import load_population
+    from ics_lab.store.populations import load_population
     from ics_lab.xcs import XCS
 
     run(RunSpec("woods2", "oracle", seed=0, problems=5, covering="similar"), tmp_path)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ics_lab.errors import ConfigError, UsageError
-from ics_lab.experiments.run import RunSpec, build
+from ics_lab.runs.run import RunSpec, build
 from ics_lab.ics.session import Session
 from ics_lab.plugins import load_task
 from ics_lab.task import LIMIT, Robot, Task
@@ -422,7 +422,7 @@ def test_the_last_action_set_at_a_limit_and_at_a_goal(truncation):
     """Woods2 cut after 3 steps: at a goal the last action set is updated toward r = 1000;
     at the limit (discount 1) it is bootstrapped toward r + gamma * max PA(state reached),
     or, with truncation=forget (the default, the old behaviour), left as it was."""
-    from ics_lab.experiments.driver import Driver
+    from ics_lab.runs.driver import Driver
 
     task = load_task("woods2")(np.random.default_rng(1), max_steps=3)
     config = XCSConfig().replace(**{**task.xcs_defaults, "theta_GA": 1e9, "truncation": truncation})
@@ -466,7 +466,7 @@ def test_a_teaching_the_problem_ends_is_logged_as_ended():
     """The oracle's teachings often reach food before their 3 steps are over: every teaching
     that starts is logged as ended, at the problem's last step when the problem cut it short."""
     from ics_lab.display.records import Recorder
-    from ics_lab.experiments.driver import Driver
+    from ics_lab.runs.driver import Driver
 
     class Events(Recorder):
         active = True

@@ -36,8 +36,8 @@ import ics_lab.sim  # noqa: F401  (MUJOCO_GL=egl, before the first test imports 
 import numpy as np
 import pytest
 
-from ics_lab.experiments.evaluate import compare_populations, evaluate, sample_states
-from ics_lab.experiments.run import RunSpec, run
+from ics_lab.populations.evaluate import compare_populations, evaluate, sample_states
+from ics_lab.runs.run import RunSpec, run
 
 PATH = Path(__file__).parent / "data" / "before_multi_robot_loop.json"
 DATA = json.loads(PATH.read_text())
@@ -229,7 +229,7 @@ def test_evaluations_and_sampled_states_are_the_old_ones(tmp_path):
     # population against itself by the same rule (below 1 where it has ties)
     assert n == DATA["agree"]["states"] and matrix[0, 1] == matrix[1, 0]
     assert _equal([DATA["agree"]["matrix"][0][1]], [matrix[0, 1]])
-    from ics_lab.experiments.run import load_population
+    from ics_lab.store.populations import load_population
     from ics_lab.mining.agreement import greedy_actions
 
     states = sample_states(woods2, episodes=2)

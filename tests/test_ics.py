@@ -138,7 +138,7 @@ def test_paper_empty_decides_by_accuracy_wherever_a_rule_applies():
 
 def woods2_runs(trigger: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """A Woods2 run's exploit steps and teachings started in each explore problem."""
-    from ics_lab.experiments.run import RunSpec, run
+    from ics_lab.runs.run import RunSpec, run
 
     columns = run(RunSpec("woods2", "oracle", seed=seed, problems=120, trigger=trigger)).columns
     mode = np.array(columns["mode"])

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from ics_lab.experiments.results import to_arrow
-from ics_lab.experiments.run import RunSpec, run
-from ics_lab.experiments.summary import curves, final_means
+from ics_lab.store.results import to_arrow
+from ics_lab.runs.run import RunSpec, run
+from ics_lab.analysis.summary import curves, final_means
 
 pytestmark = pytest.mark.slow
 
@@ -37,7 +37,7 @@ def test_taught_robot_keeps_the_wall_more_than_random_also_in_a_new_room(tmp_pat
     # the IR contact fix the taught learner beats random by more than 5x in both rooms but
     # stays below its teacher (0.264 and 0.268 against 0.487 and 0.400; before the fix it
     # matched the teacher, a gain the faulty contact reading made).
-    from ics_lab.experiments.evaluate import evaluate
+    from ics_lab.populations.evaluate import evaluate
 
     spec = RunSpec("wall_follow", "wall_follower", seed=0, problems=150, teachings=200, steps_per_teaching=10,
                    covering="similar")

@@ -30,9 +30,9 @@ import pytest
 import ics_lab.display.rerun as rerun_recorder
 from ics_lab.display.read import Recording
 from ics_lab.errors import ConfigError, IcsLabError
-from ics_lab.experiments import run as run_module
-from ics_lab.experiments.driver import Pacer
-from ics_lab.experiments.run import RunSpec, run
+from ics_lab.runs import run as run_module
+from ics_lab.runs.driver import Pacer
+from ics_lab.runs.run import RunSpec, run
 
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "PYTHONPATH": str(ROOT), "RERUN_ANALYTICS": "0"}

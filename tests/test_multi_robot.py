@@ -14,10 +14,11 @@ import pytest
 
 from ics_lab.display.read import Recording
 from ics_lab.errors import ConfigError, UnknownNameError
-from ics_lab.experiments.compare import compare
-from ics_lab.experiments.evaluate import evaluate, sample_states
-from ics_lab.experiments.run import RunSpec, load_population, run
-from ics_lab.experiments.sweep import Sweep
+from ics_lab.sweeps.compare import compare
+from ics_lab.populations.evaluate import evaluate, sample_states
+from ics_lab.runs.run import RunSpec, run
+from ics_lab.store.populations import load_population
+from ics_lab.sweeps.sweep import Sweep
 from ics_lab.plugins import load_task, parse_teachers
 from ics_lab.task import LIMIT, Robot, Task
 
@@ -261,8 +262,9 @@ class _Mixed(Task):
 
 
 def test_robots_may_differ_in_bits_and_actions(tmp_path):
+    from ics_lab.display.records import RunDescription
     from ics_lab.display.rerun import RerunRecorder
-    from ics_lab.experiments.driver import Driver
+    from ics_lab.runs.driver import Driver
     from ics_lab.ics.session import Session
     from ics_lab.xcs import XCS, XCSConfig
 
@@ -270,7 +272,7 @@ def test_robots_may_differ_in_bits_and_actions(tmp_path):
     sessions = [Session(XCS(XCSConfig(N=50), n_actions=r.n_actions, n_bits=r.n_bits, seed=i))
                 for i, r in enumerate(task.robots)]
     recorder = RerunRecorder(tmp_path / "mixed.rrd")
-    recorder.begin_run(task, RunSpec("test-mixed"))
+    recorder.begin_run(task, RunDescription("test-mixed"))
     driver = Driver(task, sessions, recorder)
     for problem in range(1, 4):
         outcome = driver.run_problem(explore=True, problem=problem)
@@ -346,7 +348,7 @@ def test_robots_of_one_role_are_pooled_per_run():
     so that a run counts once; by robot, each robot is its own line."""
     import pyarrow as pa
 
-    from ics_lab.experiments.summary import curves
+    from ics_lab.analysis.summary import curves
 
     rows = {"run_id": [], "teacher": [], "robot": [], "role": [], "problem": [], "mode": [], "steps": []}
     for run_id, offset in (("a", 0.0), ("b", 10.0)):
@@ -367,7 +369,7 @@ def test_grouping_by_several_columns_keeps_the_columns_that_vary():
     when both do, so that the two sides' strikers are never pooled into one line."""
     import pyarrow as pa
 
-    from ics_lab.experiments.summary import groups
+    from ics_lab.analysis.summary import groups
 
     one_side = pa.table({"robot": ["blue_striker", "blue_goalkeeper"], "team": ["blue", "blue"],
                          "role": ["striker", "goalkeeper"]})

@@ -12,7 +12,8 @@ import pytest
 
 from ics_lab import cli
 from ics_lab.errors import ConfigError, FileFormatError, InputError
-from ics_lab.experiments.run import RunSpec, build, load_population, run
+from ics_lab.runs.run import RunSpec, build, run
+from ics_lab.store.populations import load_population
 from ics_lab.mining import rules as rule_tables
 from ics_lab.mining.agreement import greedy_actions
 from ics_lab.mining.basic import basic_rules
@@ -91,7 +92,7 @@ def woods2_run(tmp_path_factory) -> Path:
 
 
 def test_every_format_reads_back_to_the_same_table(tmp_path, woods2_run):
-    from ics_lab.experiments.rules import load_rules
+    from ics_lab.store.populations import load_rules
 
     learned = load_rules(woods2_run)
     assert learned.task == "woods2" and len(learned.bits) == 24 and learned.actions[0] == "N"
@@ -117,7 +118,7 @@ def test_every_format_reads_back_to_the_same_table(tmp_path, woods2_run):
 
 
 def test_the_population_and_its_table_act_alike(woods2_run):
-    from ics_lab.experiments.rules import load_rules
+    from ics_lab.store.populations import load_rules
 
     population = load_population(woods2_run)
     learner = load_rules(woods2_run).learner()
@@ -198,7 +199,7 @@ def test_cra_step_3_drops_rules_that_added_nothing():
 
 
 def test_cra_agrees_on_every_woods2_state_and_its_set_walks_optimally(woods2_run):
-    from ics_lab.experiments.rules import load_rules
+    from ics_lab.store.populations import load_rules
 
     full = load_rules(woods2_run)
     task = load_task("woods2")(np.random.default_rng(0))
@@ -285,7 +286,7 @@ def test_rules_map_by_name_into_another_encoder_and_refuse_bits_it_lacks():
 
 @pytest.fixture(scope="module")
 def converged_rules(tmp_path_factory, woods2_run) -> Path:
-    from ics_lab.experiments.rules import load_rules
+    from ics_lab.store.populations import load_rules
 
     path = tmp_path_factory.mktemp("rules") / "woods2.parquet"
     full = load_rules(woods2_run)
@@ -432,9 +433,9 @@ def test_export_replaces_only_its_own_rule_tables_and_a_source_that_names_its_ta
 
 
 def test_a_grid_of_initial_rules_labels_scratch_as_none(tmp_path, woods2_run):
-    from ics_lab.experiments.grid import parse_grid
-    from ics_lab.experiments.rules import load_rules
-    from ics_lab.experiments.sweep import Sweep
+    from ics_lab.sweeps.grid import parse_grid
+    from ics_lab.store.populations import load_rules
+    from ics_lab.sweeps.sweep import Sweep
 
     table = tmp_path / "rules.parquet"
     rule_tables.write(load_rules(woods2_run), table)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from ics_lab.errors import ConfigError
-from ics_lab.experiments.run import RunSpec, run
+from ics_lab.runs.run import RunSpec, run
 from ics_lab.plugins import load_task, parse_teacher
 from ics_lab.sensing.soccer_vision import TEAM_RGBA
 from ics_lab.teacher import View
@@ -415,8 +415,8 @@ def test_a_taught_team_scores_more_than_an_untaught_one_against_the_scripted_sid
     (README, soccer: the same on seeds 10-19 over 40 episodes.)"""
     import pyarrow.csv as pacsv
 
-    from ics_lab.experiments.compare import compare
-    from ics_lab.experiments.sweep import Sweep
+    from ics_lab.sweeps.compare import compare
+    from ics_lab.sweeps.sweep import Sweep
 
     base = RunSpec("soccer", problems=20, task_options={"opponents": "scripted"}, teachings=100, steps_per_teaching=10)
     compare(Sweep(base, ("none", "striker"), 6, first_seed=20), tmp_path, milestones=[20], workers=2, quiet=True)

@@ -8,7 +8,7 @@ import pytest
 import ics_lab.display.rerun as rerun_recorder
 from ics_lab.display.read import Recording
 from ics_lab.errors import IcsLabError
-from ics_lab.experiments.run import RunSpec, run
+from ics_lab.runs.run import RunSpec, run
 from ics_lab.plugins import load_task
 from ics_lab.sensing.soccer_vision import TEAM_RGBA
 

@@ -25,9 +25,10 @@ import numpy as np
 import pytest
 
 from ics_lab.errors import ConfigError, FileFormatError, IcsLabError
-from ics_lab.experiments.run import RunSpec, load_population, run
-from ics_lab.experiments.teach import TeachSettings, _rule_text, teach
-from ics_lab.experiments.teaching_log import read_session
+from ics_lab.runs.run import RunSpec, run
+from ics_lab.store.populations import load_population
+from ics_lab.runs.teach import TeachSettings, _rule_text, teach
+from ics_lab.store.teaching_log import read_session
 from ics_lab.ics.interactive import InteractiveSession
 from ics_lab.plugins import parse_teacher
 from ics_lab.teacher import View
@@ -613,7 +614,7 @@ def test_a_run_replacing_a_taught_folder_takes_the_session_with_it(tmp_path):
 
 
 def test_a_killed_session_is_not_overwritten_by_the_next(tmp_path):
-    from ics_lab.experiments.teaching_log import TeachingLog
+    from ics_lab.store.teaching_log import TeachingLog
 
     folder = tmp_path / "session"
     log = TeachingLog(folder / "teaching.jsonl", {"task": "wall_follow", "robot": "robot0", "bits": [], "actions": []})
@@ -628,8 +629,8 @@ def test_a_killed_session_is_not_overwritten_by_the_next(tmp_path):
 
 
 def test_a_changed_session_makes_a_resumed_sweep_compute_its_runs_again(tmp_path):
-    from ics_lab.experiments.compare import compare
-    from ics_lab.experiments.sweep import Sweep
+    from ics_lab.sweeps.compare import compare
+    from ics_lab.sweeps.sweep import Sweep
 
     result, _, _ = teach_with(tmp_path, FakeTerminal(zigzag), episodes=1)
     session = result.session_file
@@ -668,7 +669,7 @@ def test_a_changed_session_makes_a_resumed_sweep_compute_its_runs_again(tmp_path
 
 
 def test_the_files_of_teacher_parameters_are_named_per_robot():
-    from ics_lab.experiments.run import teacher_inputs
+    from ics_lab.runs.run import teacher_inputs
 
     assert teacher_inputs("none") == {} and teacher_inputs("replay:no/such/file") == {}
     here = Path(__file__)

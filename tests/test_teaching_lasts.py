@@ -16,7 +16,7 @@ import pytest
 
 from ics_lab import cli
 from ics_lab.errors import ConfigError, UnknownNameError
-from ics_lab.experiments.run import RunSpec, default_trigger, run
+from ics_lab.runs.run import RunSpec, default_trigger, run
 from ics_lab.mining.agreement import greedy_action, greedy_actions
 from ics_lab.plugins import load_task
 from ics_lab.task import Task

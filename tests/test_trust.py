@@ -15,9 +15,9 @@ import pyarrow as pa
 import pytest
 
 from ics_lab.errors import ConfigError, FileFormatError
-from ics_lab.experiments.compare import compare
-from ics_lab.experiments.run import RunSpec, computed_with, run
-from ics_lab.experiments.sweep import Sweep
+from ics_lab.sweeps.compare import compare
+from ics_lab.runs.run import RunSpec, computed_with, run
+from ics_lab.sweeps.sweep import Sweep
 from ics_lab.files import LOCK_NAME, FolderLock, atomic_path, write_text_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -169,8 +169,8 @@ def test_no_run_imports_the_modules_the_fingerprint_leaves_out(tmp_path):
     script = f"""
 import sys
 from pathlib import Path
-from ics_lab.experiments.run import RunSpec, run
-from ics_lab.experiments.sweep import Sweep, execute_sweep
+from ics_lab.runs.run import RunSpec, run
+from ics_lab.sweeps.sweep import Sweep, execute_sweep
 out = Path({str(tmp_path)!r})
 execute_sweep(Sweep(RunSpec("woods2", problems=3), ("none", "oracle"), 1), out / "sweep", workers=1, quiet=True)
 run(RunSpec("woods2", teacher="oracle", problems=3), out / "first")
@@ -183,12 +183,12 @@ print(" ".join(sorted(name for name in sys.modules if name.startswith("ics_lab")
                           env={**os.environ, "PYTHONPATH": str(ROOT), "MUJOCO_GL": "egl"}, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     loaded = set(done.stdout.split())
-    assert "ics_lab.experiments.run" in loaded and "ics_lab.tasks.soccer" in loaded  # it did run them
+    assert "ics_lab.runs.run" in loaded and "ics_lab.tasks.soccer" in loaded  # it did run them
     readers = {name.removesuffix(".py").replace("/", ".") for name in READERS}
     assert not readers & loaded, f"a run imports {sorted(readers & loaded)}: take it out of READERS"
     # the fingerprint reads every other source file of the package, and no reader
     names = set(provenance._fingerprinted_files().values())
-    assert {"ics_lab/xcs/xcs.py", "ics_lab/experiments/run.py", "ics_lab.tasks/woods2.py"} <= names
+    assert {"ics_lab/xcs/xcs.py", "ics_lab/runs/run.py", "ics_lab.tasks/woods2.py"} <= names
     assert not names & set(READERS) and set(READERS) <= set(provenance._package_files().values())
 
 
@@ -275,7 +275,7 @@ def test_an_interrupted_atomic_write_leaves_the_old_file(tmp_path):
 
 
 def test_runs_of_different_lengths_are_an_error_not_cut(tmp_path):
-    from ics_lab.experiments.summary import summarize
+    from ics_lab.analysis.summary import summarize
 
     rows = {"run_id": [], "teacher": [], "mode": [], "problem": [], "steps": []}
     for run_id, problems in (("long", 60), ("short", 40)):
@@ -291,7 +291,7 @@ def test_runs_of_different_lengths_are_an_error_not_cut(tmp_path):
 
 def test_a_local_ray_is_started_without_its_dashboard(monkeypatch):
     ray = pytest.importorskip("ray")
-    from ics_lab.experiments import backends
+    from ics_lab.sweeps import backends
 
     seen = {}
 
@@ -309,7 +309,7 @@ def test_a_local_ray_is_started_without_its_dashboard(monkeypatch):
 def test_a_run_computed_by_other_code_during_the_sweep_fails_instead_of_joining_the_table(tmp_path, monkeypatch):
     """A worker or Ray node with another ics-lab, or code edited mid-sweep: its run.json says
     so, and the sweep refuses the run rather than mix it into this sweep's table."""
-    import ics_lab.experiments.sweep as sweep_module
+    import ics_lab.sweeps.sweep as sweep_module
     from ics_lab.errors import IcsLabError
 
     real = sweep_module.computed_with
@@ -349,7 +349,7 @@ def test_a_damaged_table_of_a_kept_run_is_computed_again(tmp_path):
 def test_results_of_a_sweep_being_redone_are_not_left_as_if_complete(tmp_path, monkeypatch):
     """The comparison's table is of the runs as they were: once runs are to be computed again it
     goes, and comes back only with the complete sweep (a failed resume leaves none)."""
-    import ics_lab.experiments.backends as backends
+    import ics_lab.sweeps.backends as backends
     from ics_lab.errors import IcsLabError
 
     compare(TINY, tmp_path, workers=1, quiet=True)

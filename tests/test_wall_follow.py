@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from ics_lab.experiments.evaluate import compare_populations, evaluate, sample_states
-from ics_lab.experiments.run import RunSpec, run
+from ics_lab.populations.evaluate import compare_populations, evaluate, sample_states
+from ics_lab.runs.run import RunSpec, run
 from ics_lab.mining.agreement import agreement_matrix, greedy_action
 from ics_lab.plugins import load_task, parse_teacher
 from ics_lab.teacher import View

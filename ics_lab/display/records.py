@@ -8,9 +8,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 if TYPE_CHECKING:
-    from ics_lab.experiments.run import RunSpec
     from ics_lab.task import Task
     from ics_lab.xcs import MatchSetView
+
+
+@dataclass(frozen=True)
+class RunDescription:
+    """What a recording says of the run it shows (the display's own, not the run's spec)."""
+
+    task: str
+    teacher: str = "none"
+    seed: int = 0
+    problems: int = 0
 
 
 DEFAULT_IMAGE_INTERVAL = 20  # steps between recorded camera frames: 2 s at 10 Hz, about 10% of a robot run's time
@@ -62,7 +71,7 @@ class Recorder:
     active = False
     image_interval = 0  # steps between camera frames (0: none)
 
-    def begin_run(self, task: Task, spec: RunSpec) -> None:
+    def begin_run(self, task: Task, run: RunDescription) -> None:
         pass
 
     def step(self, record: StepRecord) -> None:

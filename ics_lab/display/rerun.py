@@ -48,7 +48,7 @@ from ics_lab.errors import IcsLabError
 from ics_lab.xcs import RuleLog
 
 if TYPE_CHECKING:
-    from ics_lab.experiments.run import RunSpec
+    from ics_lab.display.records import RunDescription
     from ics_lab.task import Task
 
 ROBOT_COLOURS = ((70, 130, 200), (220, 90, 70), (80, 170, 90), (200, 160, 40), (150, 90, 190), (60, 170, 170))
@@ -229,7 +229,7 @@ class RerunRecorder(Recorder):
 
     # -- layout ---------------------------------------------------------------------
 
-    def begin_run(self, task: Task, spec: RunSpec) -> None:
+    def begin_run(self, task: Task, spec: RunDescription) -> None:
         rr, rec = self.rr, self.rec
         rec.send_blueprint(self._blueprint(task))
         layout = task.layout() if hasattr(task, "layout") else {}

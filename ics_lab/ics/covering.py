@@ -53,3 +53,7 @@ class SimilarityCovering:
     def suggest(self, xcs: XCS, state: int) -> int | None:
         slot = self._nearest(xcs, state)
         return None if slot is None else int(xcs.pop.action[slot])
+
+
+# The coverers by name: --covering, and the name a saved population records.
+COVERINGS = {cls.name: cls for cls in (RandomCovering, SimilarityCovering)}

@@ -44,7 +44,7 @@ class ProblemStats:
 class Session:
     """One robot's learner with its teacher; see the module docstring.
 
-    The driver (``ics_lab.experiments.driver``) calls ``begin_problem``, then ``step``
+    The driver (``ics_lab.runs.driver``) calls ``begin_problem``, then ``step``
     and ``reward`` at every step, and ``end_problem``; a run has one session per robot.
     """
 

@@ -1,4 +1,7 @@
-"""Sensor processing (the SPC): encoders from raw readings to named condition bits."""
+"""Sensor processing (the SPC): encoders from raw readings to named condition bits.
+
+May import: numpy, OpenCV and errors.
+"""
 
 from ics_lab.sensing.encoders import CameraFeature, Encoder, IrLevels, make_encoder
 

@@ -5,6 +5,8 @@ the user set it. LP_NUM_THREADS=0 (unless set) makes Mesa's software renderer dr
 in the calling thread: for the small onboard camera images that is about 3 times
 faster than handing each frame to its worker threads (0.5 ms against 1.45 ms per
 64x48 frame during a run on 2 cores). Set it to a positive number for large images.
+
+May import: mujoco, dm_control, the assets helper and errors (never the learner).
 """
 
 import os

@@ -113,7 +113,7 @@ def load(path: str | os.PathLike, seed: int | np.random.Generator | None = None,
     """Read a learner saved by ``save``; ``seed=None`` restores the saved random state.
 
     A learner saved with a covering other than Wilson's needs that coverer passed
-    in (``ics_lab.experiments.run.load_population`` does it for ICS runs).
+    in (``ics_lab.store.populations.load_population`` does it for ICS runs).
     """
 
     path = Path(path)

@@ -4,93 +4,23 @@ bit and action names read from the run folders, the states met in the task sampl
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from ics_lab.errors import ConfigError, FileFormatError
-from ics_lab.experiments.evaluate import sample_states
-from ics_lab.experiments.run import RunSpec, load_population, population_path, task_options
+from ics_lab.errors import ConfigError
+from ics_lab.populations.evaluate import sample_states
+from ics_lab.runs.run import RunSpec, task_options
+from ics_lab.store.populations import load_population
+from ics_lab.store.populations import PopulationEntry, population_entries
 from ics_lab.mining.differences import Differences, Reliability, condition_states, differences
 from ics_lab.plugins import load_task
-from ics_lab.xcs import XCS
 
 
-@dataclass
-class _Entry:
-    """One population to compare: where it came from, whose it is, and the run that wrote it (if known)."""
-
-    given: str  # the path as given
-    file: Path
-    robot: str | None  # the robot's name, where known
-    run: dict[str, Any] | None  # the run.json of its folder
-    xcs: XCS | None = None
-    bits: tuple[str, ...] = ()
-    actions: tuple[str, ...] = ()
-
-    @property
-    def task(self) -> str | None:
-        return None if self.run is None else self.run.get("spec", {}).get("task")
-
-    def record(self) -> dict[str, Any] | None:
-        """Its robot's entry in run.json."""
-        if self.run is None:
-            return None
-        return next((r for r in self.run.get("robots", []) if r.get("name") == self.robot), None)
-
-
-def _run_json(folder: Path) -> dict[str, Any] | None:
-    path = folder / "run.json"
-    if not path.is_file():
-        return None
-    try:
-        meta = json.loads(path.read_text())
-        robots = meta["robots"]
-        if not isinstance(robots, list) or not all(isinstance(r, dict) and "name" in r for r in robots):
-            raise TypeError
-        return meta
-    except (OSError, ValueError, KeyError, TypeError):
-        raise FileFormatError(f"{path}: not a run.json written by ics-lab run (unreadable or without its robots); "
-                              "give the population files themselves and --task") from None
-
-
-def _entries(path: str, robot: str | None) -> list[_Entry]:
-    """The populations a command-line argument stands for: a population file, or a run folder's
-    (every robot's, or ``robot``'s)."""
-    p = Path(path)
-    if not p.exists():
-        raise FileFormatError(f"{path}: no such file or folder; give a population .npz or a run folder")
-    if p.is_dir():
-        run = _run_json(p)
-        if run is None:
-            files = sorted(p.glob("population*.npz"))
-            if (p / "results.parquet").is_file() or not files:
-                population_path(p, robot)  # an unfinished run, or no population: its error says which
-            names = {f.name.removeprefix("population-").removesuffix(".npz") if f.name != "population.npz"
-                     else "robot0": f for f in files}
-        else:
-            names = {r["name"]: p / str(r.get("population", "")) for r in run["robots"]}
-        if robot is not None:
-            if robot not in names:
-                raise ConfigError(f"{path}: no population of robot {robot!r}; the run has {', '.join(names)}")
-            names = {robot: names[robot]}
-        return [_Entry(path, file, name, run) for name, file in names.items()]
-    run = _run_json(p.parent)
-    record = None if run is None else next((r for r in run["robots"] if r.get("population") == p.name), None)
-    if record is None:
-        return [_Entry(path, p, robot, None)]
-    if robot is not None and record["name"] != robot:
-        raise ConfigError(f"{path}: the population of {record['name']} (its run.json says), not of --robot {robot}")
-    return [_Entry(path, p, record["name"], run)]
-
-
-def _labels(entries: list[_Entry]) -> list[str]:
+def _labels(entries: list[PopulationEntry]) -> list[str]:
     """Short names for the populations: the first of robot name, folder (or file) name, both,
     the path given, that tells them all apart."""
-    def folder(e: _Entry) -> str:
+    def folder(e: PopulationEntry) -> str:
         return Path(e.given).name if Path(e.given).is_dir() else e.file.stem if e.run is None else e.file.parent.name
 
     candidates = [
@@ -124,7 +54,7 @@ def population_differences(paths: list[str], task: str | None = None, options: l
     reliability = Reliability() if reliability is None else reliability
     if episodes < 0:
         raise ConfigError(f"--episodes {episodes}: use an integer >= 1, or 0 to compare on the rules' conditions")
-    entries = [e for path in paths for e in _entries(path, robot)]
+    entries = [e for path in paths for e in population_entries(path, robot)]
     if len(entries) < 2:
         raise ConfigError(f"differences needs two or more populations to compare, got {len(entries)} "
                           f"({', '.join(paths) or 'none'}); give two population files or run folders, or a run "

@@ -11,7 +11,7 @@ from dataclasses import replace
 from typing import Any
 
 from ics_lab.errors import ConfigError, IcsLabError, UnknownNameError, did_you_mean
-from ics_lab.experiments.run import TEACHING_OPTIONS, RunSpec, task_options, teaching_value, xcs_overrides
+from ics_lab.runs.run import TEACHING_OPTIONS, RunSpec, task_options, teaching_value, xcs_overrides
 from ics_lab.options import split_pair
 
 GRID_HELP = ", ".join(TEACHING_OPTIONS) + ", xcs.NAME (an XCS parameter), task.NAME (a task option)"

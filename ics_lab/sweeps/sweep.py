@@ -1,15 +1,15 @@
 """A sweep: every (teacher, setting, seed) combination as an independent run, in parallel, resumable.
 
 A *setting* is one point of the grid over options (``--grid xcs.N=400,800``; see
-``ics_lab.experiments.grid``); without a grid there is one setting. The sweep's folder
-(see ``ics_lab.experiments.folders``) holds ``sweep.json``, ``runs/<name>/`` (each run's
-folder) and the comparison's tables and plots (``ics_lab.experiments.compare``).
+``ics_lab.sweeps.grid``); without a grid there is one setting. The sweep's folder
+(see ``ics_lab.store.folders``) holds ``sweep.json``, ``runs/<name>/`` (each run's
+folder) and the comparison's tables and plots (``ics_lab.sweeps.compare``).
 
 Running the same sweep again keeps the finished runs and computes the others; a finished
 run that another code computed (another ics-lab version or code fingerprint, see
 ``ics_lab.provenance``) is computed again, and the sweep says how many and why, so a
 table never mixes the numbers of two versions. The runs are computed by a backend
-(``ics_lab.experiments.backends``); this process writes their files, each atomically.
+(``ics_lab.sweeps.backends``); this process writes their files, each atomically.
 """
 
 from __future__ import annotations
@@ -28,12 +28,12 @@ from collections.abc import Callable
 
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL
 from ics_lab.errors import ConfigError, IcsLabError, UnknownNameError, did_you_mean
-from ics_lab.experiments import backends
-from ics_lab.experiments.folders import (SCRATCH, SWEEP_FILES, SWEEP_FORMAT, claim_sweep_folder, run_state, store,
+from ics_lab.sweeps import backends
+from ics_lab.store.folders import (SCRATCH, SWEEP_FILES, SWEEP_FORMAT, claim_sweep_folder, run_state, store,
                                         store_failure)
-from ics_lab.experiments.grid import apply_option, value_text
-from ics_lab.experiments.progress import Progress
-from ics_lab.experiments.run import RunSpec, build, computed_with
+from ics_lab.sweeps.grid import apply_option, value_text
+from ics_lab.sweeps.progress import Progress
+from ics_lab.runs.run import RunSpec, build, computed_with
 from ics_lab.files import FolderLock
 from ics_lab.provenance import difference
 from ics_lab.plugins import teacher_parts
@@ -189,10 +189,10 @@ def execute_sweep(sweep: Sweep, out: Path, *, workers: int | None = None, backen
     out = Path(out)
     stream = stream or sys.stderr
     with FolderLock(out):
-        claim_sweep_folder(out, sweep, force)
+        claim_sweep_folder(out, sweep.identity(), force)
         runs = out / "runs"
         here = {job.name: computed_with(job.spec) for job in jobs}
-        states = {job.name: run_state(runs / job.name, job, here[job.name]) for job in jobs}
+        states = {job.name: run_state(runs / job.name, job.spec.to_dict(), job.record, here[job.name]) for job in jobs}
         todo = [job for job in jobs if states[job.name] != "finished"]
         stale = [job for job in todo if states[job.name] != "missing"]
         kept = len(jobs) - len(todo)

@@ -18,64 +18,19 @@ from typing import Any
 
 import numpy as np
 
-from ics_lab.errors import ConfigError, FileFormatError, IcsLabError
+from ics_lab.errors import ConfigError, IcsLabError
 from ics_lab.mining import rules as rule_tables
 from ics_lab.mining.basic import BasicRule, basic_rules
 from ics_lab.mining.compaction import METHODS, Compacted, agreement, cra, quick_filter
 from ics_lab.mining.differences import short_condition_text
-from ics_lab.mining.recycling import map_rules, recycle
+from ics_lab.mining.recycling import map_rules
 from ics_lab.mining.rules import NamedRule, RuleTable
 from ics_lab.plugins import load_task
+from ics_lab.store.populations import load_rules
 from ics_lab.task import Task
 from ics_lab.xcs import XCS, XCSConfig
 
 SORTS = ("strength", "numerosity", "fitness", "prediction", "experience", "specificity")
-
-
-def is_rule_table(path: str | Path) -> bool:
-    """Whether ``path`` is a file that reads as a rule table (by its contents)."""
-    p = Path(path)
-    return p.is_file() and rule_tables.sniff(p) in ("parquet", "csv", "text")
-
-
-def load_rules(path: str | Path, robot: str | None = None, task: str | None = None,
-               options: dict[str, Any] | None = None, fallback: bool = False) -> RuleTable:
-    """The rule table a source stands for (module docstring). ``task`` and ``options`` name a
-    bare population's task; a source that names its own takes no other (an error), unless
-    they are only a ``fallback`` (recycling rules into a task names the target task)."""
-    from ics_lab.experiments.differences import _entries
-    from ics_lab.experiments.run import load_population
-
-    p = Path(path)
-    if not p.exists():
-        raise FileFormatError(f"{path}: no such file or folder; give a rule table (.parquet, .csv, .txt), a "
-                              "population .npz or a run folder")
-    if p.is_file() and rule_tables.sniff(p) != "population":
-        return _own_task(rule_tables.read(p), path, task, options, fallback)
-    entries = _entries(str(path), robot)
-    if len(entries) > 1:
-        raise ConfigError(f"{path}: a run of {len(entries)} robots ({', '.join(e.robot for e in entries)}); name one "
-                          f"with --robot")
-    entry = entries[0]
-    xcs = load_population(entry.file)
-    record = entry.record()
-    if entry.run is not None and record is not None and "bits" in record:
-        spec = entry.run.get("spec", {})
-        full = entry.run.get("task_options", {}) or {}
-        return _own_task(rule_tables.from_learner(xcs, record["bits"], record["actions"], str(spec.get("task", "")),
-                                                  str(full.get("encoder", "")), dict(spec.get("task_options") or {}),
-                                                  source=str(path)), path, task, options, fallback)
-    if task is None:
-        raise ConfigError(f"{path}: no run.json says which task this population is of (and so its bit and action "
-                          "names): give --task TASK")
-    instance = load_task(task)(np.random.default_rng(0), **(options or {}))
-    try:
-        named = next((r for r in instance.robots if r.name == (entry.robot or "robot0")), instance.robots[0])
-        return rule_tables.from_learner(xcs, named.bit_names, named.action_names, task,
-                                        str((options or {}).get("encoder", "")),
-                                        dict(options or {}), source=str(path))
-    finally:
-        instance.close()
 
 
 def _written_by_us(path: Path) -> bool:
@@ -85,21 +40,6 @@ def _written_by_us(path: Path) -> bool:
     except (IcsLabError, OSError):
         return False
     return True
-
-
-def _own_task(table: RuleTable, path: str | Path, task: str | None, options: dict[str, Any] | None,
-              fallback: bool) -> RuleTable:
-    """A source that names its task (a rule table, a run folder's run.json) takes no --task
-    or --option of another: they would be ignored, so they are an error."""
-    if fallback:
-        return table
-    if task is not None and task != table.task:
-        raise ConfigError(f"--task {task}: {path} holds rules of task {table.task!r}; leave --task out (it names the "
-                          "task of a population without run.json)")
-    if options:
-        raise ConfigError(f"--option: {path} names its task and options itself; leave --option out (it is read for a "
-                          "population without run.json)")
-    return table
 
 
 # -- show ------------------------------------------------------------------------------------
@@ -177,8 +117,8 @@ def _task_for(table: RuleTable, options: dict[str, Any] | None = None) -> tuple[
 def states_for(table: RuleTable, episodes: int = 4, seed: int = 12345) -> tuple[list[np.ndarray], str]:
     """The states to judge the table's rules on, and what they are: every state of a task
     that lists them (Woods2's cells), else the sensor states ``ics-lab agree`` samples."""
-    from ics_lab.experiments.evaluate import sample_states
-    from ics_lab.experiments.run import RunSpec
+    from ics_lab.populations.evaluate import sample_states
+    from ics_lab.runs.run import RunSpec
 
     task, index = _task_for(table)
     try:
@@ -195,7 +135,7 @@ def states_for(table: RuleTable, episodes: int = 4, seed: int = 12345) -> tuple[
 
 
 def coverer_for(name: str) -> Any:
-    from ics_lab.experiments.run import COVERINGS
+    from ics_lab.ics.covering import COVERINGS
 
     return COVERINGS.get(name, COVERINGS["random"])()
 
@@ -210,8 +150,8 @@ def learner_for(table: RuleTable, bits: tuple[str, ...], actions: tuple[str, ...
 
 
 def _evaluate(table: RuleTable, episodes: int, seed: int) -> dict[str, float]:
-    from ics_lab.experiments.evaluate import evaluate
-    from ics_lab.experiments.run import RunSpec
+    from ics_lab.populations.evaluate import evaluate
+    from ics_lab.runs.run import RunSpec
 
     task, index = _task_for(table)
     name = task.robots[index].name
@@ -370,16 +310,3 @@ def format_basic(found: list[BasicRule], tables: list[RuleTable], limit: int | N
 
 
 # -- recycling -------------------------------------------------------------------------------
-
-def initial_rules(path: str, xcs: XCS, task: Task, robot: int, parameters: str) -> int:
-    """Put the rules of ``path`` (``--init-rules``) into robot ``robot``'s new learner, mapped by
-    name; every error names the option and the file."""
-    named = task.robots[robot]
-    try:
-        table = load_rules(path, task=task.name, fallback=True)
-        return recycle(xcs, table, named.bit_names, named.action_names, parameters,
-                       target=f"{named.name} of task {task.name!r}")
-    except IcsLabError as exc:
-        text = str(exc)
-        text = text if text.startswith(str(path)) else f"{path}: {text}"
-        raise type(exc)(f"--init-rules {text}") from None

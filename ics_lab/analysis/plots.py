@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from ics_lab.experiments.stats import bootstrap_interval
-from ics_lab.experiments.summary import WINDOW, GroupBy, label, mean_interval, run_curves
+from ics_lab.analysis.stats import bootstrap_interval
+from ics_lab.analysis.summary import WINDOW, GroupBy, label, mean_interval, run_curves
 from ics_lab.files import atomic_path
 
 

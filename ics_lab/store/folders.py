@@ -31,17 +31,15 @@ from __future__ import annotations
 import json
 import shutil
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import pyarrow.parquet as pq
 
 from ics_lab.errors import ConfigError
-from ics_lab.experiments.teaching_log import FILE as SESSION_FILE, PARTIAL as SESSION_PARTIAL, is_session
+from ics_lab.store.teaching_log import FILE as SESSION_FILE, PARTIAL as SESSION_PARTIAL, is_session
 from ics_lab.files import atomic_path, cannot_write, not_a_folder, write_text_atomic
 from ics_lab.provenance import difference
 
-if TYPE_CHECKING:
-    from ics_lab.experiments.sweep import Job, Sweep
 
 SESSION_FILES = (SESSION_FILE, SESSION_PARTIAL)  # a person's teaching session (ics-lab teach)
 RUN_FILES = ("results.parquet", "results.csv", "run.rrd", "error.txt", *SESSION_FILES, "run.json")  # and population*.npz
@@ -168,8 +166,9 @@ def claim_run_folder(out: Path, overwrite: bool) -> None:
         raise cannot_write(out, "--out", exc) from None
 
 
-def claim_sweep_folder(out: Path, sweep: Sweep, force: bool) -> None:
-    """Make ``out`` this sweep's folder: new, or holding this same sweep (then it resumes).
+def claim_sweep_folder(out: Path, identity: dict[str, Any], force: bool) -> None:
+    """Make ``out`` the folder of the sweep whose ``identity`` (what its sweep.json holds) is
+    given: new, or holding this same sweep (then it resumes).
 
     Another sweep's folder, or a run's, is refused before anything is written; with
     ``force`` a folder recognised as a sweep's or a run's is cleared of the files a sweep
@@ -178,7 +177,7 @@ def claim_sweep_folder(out: Path, sweep: Sweep, force: bool) -> None:
     """
     out = Path(out)
     _check_folder(out)
-    identity = json.loads(json.dumps(sweep.identity()))  # as it reads back from the file
+    identity = json.loads(json.dumps(identity))  # as it reads back from the file
     marker = out / "sweep.json"
     held = _sweep_json(out)
     present = _ours_present(out, (*SWEEP_FILES, "sweep.json", "runs"))
@@ -238,17 +237,18 @@ def _difference(held: dict, wanted: dict) -> str:
     return "its sweep.json differs"
 
 
-def run_state(folder: Path, job: Job, computed_with: dict[str, Any]) -> str:
-    """"finished" if ``folder`` holds the complete files of exactly this run, computed by this
-    code; "missing" if it does not hold them; else why its numbers are another code's."""
+def run_state(folder: Path, spec: dict[str, Any], record: bool, computed_with: dict[str, Any]) -> str:
+    """"finished" if ``folder`` holds the complete files of exactly the run of ``spec`` (a run
+    spec as data; ``record``: with its recording), computed by this code; "missing" if it does
+    not hold them; else why its numbers are another code's."""
     try:
         meta = json.loads((folder / "run.json").read_text())
     except (OSError, ValueError):
         return "missing"
-    if not isinstance(meta, dict) or meta.get("spec") != json.loads(json.dumps(job.spec.to_dict())):
+    if not isinstance(meta, dict) or meta.get("spec") != json.loads(json.dumps(spec)):
         return "missing"
     populations = [robot.get("population") for robot in meta.get("robots", []) if isinstance(robot, dict)]
-    needed = ["results.parquet", *populations] + (["run.rrd"] if job.record else [])
+    needed = ["results.parquet", *populations] + (["run.rrd"] if record else [])
     if not populations or not all(populations) or not all((folder / name).is_file() for name in needed):
         return "missing"
     if not _table_is_ours(folder / "results.parquet"):  # damaged since: computed again

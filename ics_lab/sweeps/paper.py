@@ -2,7 +2,7 @@
 
 5000 problems, 10 experiments, N=800, 50 teachings, chi=0.8, mu=0.04 (the other
 parameters are Wilson's Woods2 ones, the task's defaults). Writes into the
-output folder (a sweep's, see ``ics_lab.experiments.folders``): ``runs/<name>/`` for
+output folder (a sweep's, see ``ics_lab.store.folders``): ``runs/<name>/`` for
 every run (its own table and population),
 ``results.parquet``/``.csv`` (all runs), ``summary.parquet``/``.csv``,
 ``steps.png`` (the paper's Fig. 6) and ``system_error.png`` (Fig. 7).
@@ -15,12 +15,12 @@ from pathlib import Path
 from typing import TextIO
 
 from ics_lab.errors import ConfigError
-from ics_lab.experiments.compare import collect
-from ics_lab.experiments.plots import plot_curves
-from ics_lab.experiments.results import to_arrow, write_table
-from ics_lab.experiments.run import RunSpec
-from ics_lab.experiments.summary import format_final, format_summary, milestones_for, summarize
-from ics_lab.experiments.sweep import Sweep, execute_sweep
+from ics_lab.sweeps.compare import collect
+from ics_lab.analysis.plots import plot_curves
+from ics_lab.store.results import to_arrow, write_table
+from ics_lab.runs.run import RunSpec
+from ics_lab.analysis.summary import format_final, format_summary, milestones_for, summarize
+from ics_lab.sweeps.sweep import Sweep, execute_sweep
 
 TABLE1_XCS = {"N": 800, "chi": 0.8, "mu": 0.04}  # Table 1's learner parameters
 WOODS2_OPTIMUM = 1.6875

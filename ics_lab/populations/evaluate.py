@@ -7,8 +7,9 @@ from pathlib import Path
 import numpy as np
 
 from ics_lab.errors import ConfigError, UnknownNameError
-from ics_lab.experiments.driver import Driver, Policy
-from ics_lab.experiments.run import RunSpec, load_population, population_path
+from ics_lab.runs.driver import Driver, Policy
+from ics_lab.runs.run import RunSpec
+from ics_lab.store.populations import load_population, population_path
 from ics_lab.ics.session import Session
 from ics_lab.mining.agreement import agreement_matrix
 from ics_lab.plugins import load_task, parse_teacher
@@ -27,7 +28,8 @@ def population_for(task: Task, path: str | Path, robot: int = 0) -> XCS:
     """A saved population that fits robot ``robot`` of the task (a run folder stands for its
     population file; with several robots, robot ``robot``'s)."""
     name = task.robots[robot].name
-    from ics_lab.experiments.rules import is_rule_table, learner_for, load_rules
+    from ics_lab.populations.rules import learner_for
+    from ics_lab.store.populations import is_rule_table, load_rules
 
     if is_rule_table(path):  # a rule table: its rules mapped by name onto the robot
         spec = task.robots[robot]
@@ -47,7 +49,7 @@ def population_for(task: Task, path: str | Path, robot: int = 0) -> XCS:
 
 def _is_population(policy: str) -> bool:
     """A saved population (.npz or a run folder) or a rule table (rules export's)."""
-    from ics_lab.experiments.rules import is_rule_table
+    from ics_lab.store.populations import is_rule_table
 
     return policy.endswith(".npz") or Path(policy).is_dir() or is_rule_table(policy)
 

@@ -25,13 +25,13 @@ from typing import TextIO
 import pyarrow as pa
 
 from ics_lab.errors import ConfigError, UnknownNameError, did_you_mean
-from ics_lab.experiments.grid import option_values
-from ics_lab.experiments.plots import plot_curves, plot_effort
-from ics_lab.experiments.results import read_table, to_arrow, write_table
-from ics_lab.experiments.stats import difference_interval, holm, mann_whitney, ratio_interval
-from ics_lab.experiments.summary import (COUNTS, GroupBy, format_summary, milestones_for, run_curves,
+from ics_lab.sweeps.grid import option_values
+from ics_lab.analysis.plots import plot_curves, plot_effort
+from ics_lab.store.results import read_table, to_arrow, write_table
+from ics_lab.analysis.stats import difference_interval, holm, mann_whitney, ratio_interval
+from ics_lab.analysis.summary import (COUNTS, GroupBy, format_summary, milestones_for, run_curves,
                                         step_milestones_for, summarize)
-from ics_lab.experiments.sweep import Sweep, SweepResult, execute_sweep
+from ics_lab.sweeps.sweep import Sweep, SweepResult, execute_sweep
 from ics_lab.plugins import load_task
 
 ALPHA = 0.05

@@ -23,10 +23,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ics_lab.errors import IcsLabError
-from ics_lab.experiments.run import run
+from ics_lab.runs.run import run
 
 if TYPE_CHECKING:
-    from ics_lab.experiments.sweep import Job
+    from ics_lab.sweeps.sweep import Job
 
 BACKENDS = ("local", "ray")
 Outcome = tuple["Job", "dict[str, bytes] | None", "str | None"]  # files, or the error text

@@ -5,7 +5,7 @@ problem (random actions, learning, teaching allowed) is followed by an exploit
 problem (greedy, no learning, no teaching) that measures performance.
 ``problems`` counts the pairs, so ``problem`` k of the table has one explore
 and one exploit row per robot. Every robot has its own session (learner, teacher,
-teaching budget, random streams); the driver (``ics_lab.experiments.driver``) steps
+teaching budget, random streams); the driver (``ics_lab.runs.driver``) steps
 them together.
 """
 
@@ -26,13 +26,15 @@ import numpy as np
 
 import ics_lab
 from ics_lab.errors import ConfigError, FileFormatError, IcsLabError, UnknownNameError, UsageError, did_you_mean
-from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL, Recorder
-from ics_lab.experiments.driver import Driver, Pacer
-from ics_lab.experiments.results import write_table
-from ics_lab.experiments.folders import SESSION_FILE, claim_run_folder, clear_run_folder
+from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL, Recorder, RunDescription
+from ics_lab.runs.driver import Driver, Pacer
+from ics_lab.mining.recycling import recycle
+from ics_lab.store.populations import load_rules, population_files
+from ics_lab.store.results import write_table
+from ics_lab.store.folders import SESSION_FILE, claim_run_folder, clear_run_folder
 from ics_lab.files import FolderLock, sync_file, sync_folder, write_text_atomic
 from ics_lab.provenance import provenance
-from ics_lab.ics.covering import SimilarityCovering
+from ics_lab.ics.covering import COVERINGS
 from ics_lab.ics.rgc import CONDITIONS, RuleGeneration
 from ics_lab.ics.session import Session
 from ics_lab.ics.triggers import TRIGGERS, PaperTiming, TeachingBudget, make_trigger
@@ -41,7 +43,6 @@ from ics_lab.plugins import load_task, load_teacher, parse_teacher, parse_teache
 from ics_lab.task import Robot, Task
 from ics_lab.xcs import XCS, RandomCovering, XCSConfig
 
-COVERINGS = {cls.name: cls for cls in (RandomCovering, SimilarityCovering)}
 
 
 def _budget(text: str) -> int | None:
@@ -204,46 +205,6 @@ class RunResult:
         return self.learners[0]
 
 
-def population_path(path: str | Path, robot: str | None = None) -> Path:
-    """The population file a path stands for: the file itself, or a run folder's (the one of
-    ``robot`` where the run had several robots; run.json says which file is whose)."""
-    path = Path(path)
-    if not path.is_dir():
-        return path
-    try:
-        files = {r["name"]: r["population"] for r in json.loads((path / "run.json").read_text())["robots"]}
-    except (OSError, ValueError, KeyError, TypeError):  # no run.json: go by the files
-        if (path / "results.parquet").is_file():
-            raise FileFormatError(f"{path}: holds a run that did not finish (a results table, no run.json), so its "
-                                  "population files may be another run's; run it again, or give a population file "
-                                  "itself") from None
-        files = {p.name.removeprefix("population-").removesuffix(".npz"): p.name
-                 for p in sorted(path.glob("population-*.npz"))}
-        if (path / "population.npz").is_file():
-            files = {"robot0": "population.npz", **files}
-    if not files:
-        raise FileFormatError(f"{path}: no population here (no population.npz, and no run.json naming one); "
-                              "give a run folder written by ics-lab run, or a population file")
-    if robot is None:
-        if len(files) > 1:
-            raise ConfigError(f"{path}: a run of {len(files)} robots ({', '.join(files)}); name one (--robot "
-                              f"{next(iter(files))}), give its population file, or evaluate them all with the "
-                              "task options of that run (--option robots=...)")
-        return path / next(iter(files.values()))
-    if robot not in files:
-        raise ConfigError(f"{path}: no population of robot {robot!r}; the run has {', '.join(files)}")
-    return path / files[robot]
-
-
-def load_population(path: str | Path, robot: str | None = None) -> XCS:
-    """A saved population (or a run folder's), with the covering it was trained with."""
-    from ics_lab.xcs.storage import read_header
-
-    path = population_path(path, robot)
-    name = read_header(path).get("coverer", "random")
-    return XCS.load(path, coverer=COVERINGS.get(name, RandomCovering)())
-
-
 def task_options(task: str, pairs: list[str]) -> dict[str, Any]:
     """Parse ``key=value`` task options (``--option``) against the task's declared options."""
     task_cls = load_task(task)
@@ -338,6 +299,20 @@ def _fingerprint(path: Path) -> str:
     return digest.hexdigest()[:16] if files else ""
 
 
+def initial_rules(path: str, xcs: XCS, task: Task, robot: int, parameters: str) -> int:
+    """Put the rules of ``path`` (``--init-rules``) into robot ``robot``'s new learner, mapped by
+    name; every error names the option and the file."""
+    named = task.robots[robot]
+    try:
+        table = load_rules(path, task=task.name, fallback=True)
+        return recycle(xcs, table, named.bit_names, named.action_names, parameters,
+                       target=f"{named.name} of task {task.name!r}")
+    except IcsLabError as exc:
+        text = str(exc)
+        text = text if text.startswith(str(path)) else f"{path}: {text}"
+        raise type(exc)(f"--init-rules {text}") from None
+
+
 def build(spec: RunSpec, teacher_option: str = "--teacher") -> tuple[Task, list[Session], list[str]]:
     """The task, one session per robot (its learner, teacher and budget) and each robot's
     teacher spec, seeded from ``spec.seed`` alone: the task, robot 0's learner and robot
@@ -374,8 +349,6 @@ def build(spec: RunSpec, teacher_option: str = "--teacher") -> tuple[Task, list[
         xcs = XCS(config, n_actions=robot.n_actions, n_bits=robot.n_bits, seed=learner_rng,
                   coverer=COVERINGS[spec.covering]())
         if spec.init_rules is not None:  # draws no random number
-            from ics_lab.experiments.rules import initial_rules
-
             try:
                 initial_rules(spec.init_rules, xcs, task, i, spec.init_parameters)
             except BaseException:
@@ -525,7 +498,7 @@ def _run(spec: RunSpec, task: Task, sessions: list[Session], teachers: list[str]
     start = time.perf_counter()
     try:
         with Driver(task, sessions, recorder, pacer) as driver:
-            recorder.begin_run(task, spec)
+            recorder.begin_run(task, RunDescription(spec.task, spec.teacher, spec.seed, spec.problems))
             columns = _protocol(spec, task, sessions, teachers, driver, progress)
         seconds = time.perf_counter() - start
         recorder.close()
@@ -541,11 +514,6 @@ def _run(spec: RunSpec, task: Task, sessions: list[Session], teachers: list[str]
         if not record:  # a recording left by the run this one replaced would show the wrong run
             (Path(out) / "run.rrd").unlink(missing_ok=True)
     return result
-
-
-def population_files(robots: tuple[str, ...] | list[str]) -> list[str]:
-    """A run's population file names: population.npz for one robot, population-NAME.npz each for several."""
-    return ["population.npz"] if len(robots) == 1 else [f"population-{name}.npz" for name in robots]
 
 
 def save_run(result: RunResult, out: Path, task: Task, teachers: list[str], durable: bool = True) -> None:

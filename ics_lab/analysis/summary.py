@@ -246,7 +246,7 @@ def summarize(table: pa.Table, metrics: tuple[str, ...] | list[str] = ("steps", 
     has no interval (NaN)."""
     if interval not in ("t", "bootstrap"):
         raise ConfigError(f"interval {interval!r}: use 't' or 'bootstrap'")
-    from ics_lab.experiments.stats import bootstrap_interval
+    from ics_lab.analysis.stats import bootstrap_interval
 
     rows = []
     for metric in metrics:

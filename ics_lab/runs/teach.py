@@ -8,7 +8,7 @@ and every other robot in a plain Session with its own teacher. Every episode is 
 explore problem (learning and teaching on, unless the person turns learning off).
 
 The driver's ``on_step`` hook does the person's side of each step: it writes the step to
-the teaching session file (``ics_lab.experiments.teaching_log``), handles the commands the
+the teaching session file (``ics_lab.store.teaching_log``), handles the commands the
 device gave (pause, learning off/on, save, faster/slower, quit) and redraws the status
 line: mode, learning, speed, teachings so far, the action and who chose it, the last taught
 rule in bit names, and the proximity alarm.
@@ -35,10 +35,11 @@ from typing import IO, Any
 import numpy as np
 
 from ics_lab.errors import ConfigError, SetupError
-from ics_lab.experiments.driver import Driver, Pacer
-from ics_lab.experiments.folders import claim_run_folder
-from ics_lab.experiments.run import RunResult, RunSpec, append_rows, build, population_files, save_run, table_columns
-from ics_lab.experiments.teaching_log import FILE, TeachingLog
+from ics_lab.runs.driver import Driver, Pacer
+from ics_lab.store.folders import claim_run_folder
+from ics_lab.runs.run import RunResult, RunSpec, append_rows, build, save_run, table_columns
+from ics_lab.store.populations import population_files
+from ics_lab.store.teaching_log import FILE, TeachingLog
 from ics_lab.files import FolderLock
 from ics_lab.ics.interactive import InteractiveSession
 from ics_lab.plugins import load_teacher, parse_teacher, teacher_parts, teachers
@@ -255,12 +256,13 @@ def _session(spec: RunSpec, task: Any, sessions: list, teacher_texts: list[str],
              out: Path, status: StatusLine, clock: Callable[[], float]) -> TeachResult:
     recorder = None
     if settings.live is not None or settings.record:
+        from ics_lab.display.records import RunDescription
         from ics_lab.display.rerun import RerunRecorder
 
         recorder = RerunRecorder(out / "run.rrd" if settings.record else None, image_interval=1 if task.has_camera
                                  else 0, live=settings.live, view=settings.view, focus=robot.name)
         driver.recorder = recorder
-        recorder.begin_run(task, spec)
+        recorder.begin_run(task, RunDescription(spec.task, spec.teacher, spec.seed, spec.problems))
         if recorder.live_url:
             _open_viewer(recorder.live_url, settings.viewer, status.say)
     start = clock()

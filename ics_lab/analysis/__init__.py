@@ -1,0 +1,4 @@
+"""Statistics, summaries and plots of results tables.
+
+May import: store and the ground floor.
+"""
