@@ -64,7 +64,7 @@ def main(argv: list[str]) -> int:
     if command == "check" and len(args) == 1:
         lines = changes(pins(Path(args[0]).read_text()), pins(freeze()))
         if lines:
-            print("; ".join(line.strip() for line in lines))
+            print("; ".join(" ".join(line.split()) for line in lines))
             return 1
         return 0
     if command == "write" and len(args) == 2:
