@@ -35,7 +35,9 @@ LIBRARIES = ("numpy", "mujoco", "dm-control")  # the numbers of a seed depend on
 
 PACKAGES = ("ics_lab", "ics_lab.tasks", "ics_lab.teachers", "ics_lab.models")
 # Modules that read finished runs and that no run imports: not part of the fingerprint.
-READERS = ("ics_lab/cli.py", "ics_lab/sweeps/compare.py", "ics_lab/analysis/summary.py",
+READERS = (*(f"ics_lab/cli/{name}.py" for name in ("__init__", "__main__", "arguments", "listing", "populations",
+                                                    "report", "running", "sweeping")),
+           "ics_lab/sweeps/compare.py", "ics_lab/analysis/summary.py",
            "ics_lab/analysis/stats.py", "ics_lab/analysis/plots.py")
 
 

@@ -184,7 +184,7 @@ print(" ".join(sorted(name for name in sys.modules if name.startswith("ics_lab")
     assert done.returncode == 0, done.stderr
     loaded = set(done.stdout.split())
     assert "ics_lab.runs.run" in loaded and "ics_lab.tasks.soccer" in loaded  # it did run them
-    readers = {name.removesuffix(".py").replace("/", ".") for name in READERS}
+    readers = {name.removesuffix(".py").removesuffix("/__init__").replace("/", ".") for name in READERS}
     assert not readers & loaded, f"a run imports {sorted(readers & loaded)}: take it out of READERS"
     # the fingerprint reads every other source file of the package, and no reader
     names = set(provenance._fingerprinted_files().values())
