@@ -56,6 +56,11 @@ def interval(args: argparse.Namespace, recording: bool) -> int:
     return args.image_interval
 
 
+def add_task_option(p: argparse.ArgumentParser | argparse._ArgumentGroup, help: str) -> None:
+    """--option NAME=VALUE, a task option (repeatable), as every command that builds a task takes it."""
+    p.add_argument("--option", action="append", default=[], metavar="NAME=VALUE", help=help)
+
+
 def add_learning_options(p: argparse.ArgumentParser, defaults: dict[str, str] | None = None) -> None:
     """The learner's and the teaching options; ``defaults`` names the defaults a command sets
     otherwise than RunSpec (by option name, as its help shows them)."""
@@ -65,8 +70,7 @@ def add_learning_options(p: argparse.ArgumentParser, defaults: dict[str, str] | 
     g = p.add_argument_group("learner and teaching")
     g.add_argument("--xcs", action="append", default=[], metavar="NAME=VALUE",
                    help="override an XCS parameter (Butz & Wilson names: N, beta, theta_GA, P_hash, ...); repeatable")
-    g.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
-                   help="a task option (ics-lab tasks shows them); repeatable")
+    add_task_option(g, "a task option (ics-lab tasks shows them); repeatable")
     for option in TEACHING_OPTIONS.values():  # declared once, on RunSpec
         meta = option.metadata
         default = f" (default {defaults[option.name]})" if option.name in defaults else \

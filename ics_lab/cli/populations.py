@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from ics_lab.cli.arguments import task_spec
+from ics_lab.cli.arguments import add_task_option, task_spec
 from ics_lab.cli.report import print_evaluation, table
 from ics_lab.errors import ConfigError
 
@@ -27,7 +27,7 @@ def add_evaluate(sub: argparse._SubParsersAction) -> None:
                     help="random, a teacher spec, or a population (.npz or run folder); repeatable")
     ev.add_argument("--episodes", type=int, default=5, help="episodes per policy (default 5)")
     ev.add_argument("--seed", type=int, default=2024, help="seed of the start poses and noise (default 2024)")
-    ev.add_argument("--option", action="append", default=[], metavar="NAME=VALUE", help="a task option")
+    add_task_option(ev, "a task option; repeatable")
     ev.set_defaults(func=cmd_evaluate)
 
 
@@ -52,7 +52,7 @@ def add_agree(sub: argparse._SubParsersAction) -> None:
     ag.add_argument("task", metavar="TASK")
     ag.add_argument("populations", nargs="+", metavar="POPULATION", help="population.npz files or run folders")
     ag.add_argument("--episodes", type=int, default=4, help="episodes of sampling (default 4)")
-    ag.add_argument("--option", action="append", default=[], metavar="NAME=VALUE", help="a task option")
+    add_task_option(ag, "a task option; repeatable")
     ag.add_argument("--robot", default=None, metavar="NAME",
                     help="in a task of several robots, the robot whose populations and states are compared "
                     "(default robot0)")
@@ -88,8 +88,7 @@ def add_differences(sub: argparse._SubParsersAction) -> None:
     df.add_argument("populations", nargs="+", metavar="POPULATION", help="population.npz files or run folders")
     df.add_argument("--task", default=None, metavar="TASK",
                     help="the populations' task (default: the one their run.json names)")
-    df.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
-                    help="a task option (default: the first run's options)")
+    add_task_option(df, "a task option (default: the first run's options)")
     df.add_argument("--robot", default=None, metavar="NAME",
                     help="in runs of several robots, compare this robot's populations (default: every robot's)")
     df.add_argument("--limit", type=int, default=10, help="differences of each kind to show (default 10)")
@@ -182,8 +181,7 @@ def add_rules(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--robot", default=None, metavar="NAME", help="the robot's population, in a run of several")
         p.add_argument("--task", default=None, metavar="TASK",
                        help="the task of a population without run.json (its bit and action names)")
-        p.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
-                       help="with --task: a task option; repeatable")
+        add_task_option(p, "with --task: a task option; repeatable")
 
     def listing(p: argparse.ArgumentParser, default: int) -> None:
         p.add_argument("--limit", type=int, default=default, help=f"rules to show (default {default})")
