@@ -13,7 +13,7 @@ wear their side's colour (magenta for blue, cyan for yellow;
 The robots decide ``control_hz`` times a second (default 5: each action holds the wheels
 for 0.2 s). At 10 Hz one action changes so little that the learners' predictions of the
 actions lay close together, within their noise, and taught learners drifted off their
-teacher's moves (README, soccer).
+teacher's moves (docs/multi-robot.md, soccer).
 
 - Robots: ``Robot(f"{side}_{role}", ...)``, blue first; roles ``player`` (team_size 1) or
   ``striker`` and ``goalkeeper`` (team_size 2). Summaries pool robots by role (and side, when both sides learn).

@@ -119,7 +119,7 @@ class Woods2(Task):
     xcs_defaults = {"N": 800, "beta": 0.2, "gamma": 0.71, "theta_GA": 25, "epsilon_0": 10.0,
                     "chi": 0.8, "mu": 0.04, "P_hash": 0.33, "p_explr": 1.0,
                     "doActionSetSubsumption": False,
-                    # Teaching that lasts (measured: the README's teaching table): a taught step pays
+                    # Teaching that lasts (measured: the teaching table of docs/woods2.md): a taught step pays
                     # the taught rule alone, taught rules stay until they have been tried, and the GA
                     # does not copy them (their copies held room the general rules needed).
                     "taught_credit": "rule", "protect_taught": True, "breed_taught": False}

@@ -33,7 +33,7 @@ def test_no_teaching_reaches_near_optimal_steps(seed):
 
 
 def test_taught_robot_keeps_the_wall_more_than_random_also_in_a_new_room(tmp_path):
-    # The README's wall-following figures, seed 0: 150 episode pairs in the square room. Since
+    # The wall-following figures of docs/wall-following.md, seed 0: 150 episode pairs in the square room. Since
     # the IR contact fix the taught learner beats random by more than 5x in both rooms but
     # stays below its teacher (0.264 and 0.268 against 0.487 and 0.400; before the fix it
     # matched the teacher, a gain the faulty contact reading made).

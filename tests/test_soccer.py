@@ -412,7 +412,7 @@ def test_a_taught_team_scores_more_than_an_untaught_one_against_the_scripted_sid
     episodes; over exploit episodes 1-20, seeds 20-25 (used for nothing else), the taught
     learners score goals and the untaught ones nearly never, and end the episodes with a
     better goal difference: the 95% bootstrap intervals over seeds do not overlap.
-    (README, soccer: the same on seeds 10-19 over 40 episodes.)"""
+    (docs/multi-robot.md, soccer: the same on seeds 10-19 over 40 episodes.)"""
     import pyarrow.csv as pacsv
 
     from ics_lab.sweeps.compare import compare

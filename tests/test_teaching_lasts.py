@@ -463,7 +463,7 @@ def test_on_woods2_unbred_taught_rules_hold_no_more_than_the_teachers_copies(bre
 
 def test_with_rule_credit_and_unbred_taught_rules_the_ga_in_taught_steps_changes_nothing():
     """A taught step's action set is then the taught rule alone, which is no parent: the GA has
-    nothing to breed from there, so ga_in_teaching gives the same run (as the README says).
+    nothing to breed from there, so ga_in_teaching gives the same run (as docs/woods2.md says).
     Bred, the taught rule is a parent and the option matters."""
     def columns(**xcs):
         return run(RunSpec("woods2", "oracle", seed=3, problems=60, xcs=xcs)).columns

@@ -28,7 +28,7 @@ class RuleGeneration:
         means the learner's p_I, epsilon_I, F_I.
 
     Fully specific conditions were chosen by measurement on Woods2 (see the
-    README's teaching defaults); runs give taught rules the task's top reward as
+    teaching defaults of docs/ics.md); runs give taught rules the task's top reward as
     their initial prediction.
     """
 

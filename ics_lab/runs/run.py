@@ -339,7 +339,7 @@ def build(spec: RunSpec, teacher_option: str = "--teacher") -> tuple[Task, list[
     except ConfigError as exc:
         raise ConfigError(f"{exc} (set with --xcs NAME=VALUE)") from None
     # A taught move is taken to be worth the task's top reward until its payoff says
-    # otherwise (measured on Woods2: see the README's teaching defaults).
+    # otherwise (measured on Woods2: docs/ics.md, the teaching defaults).
     taught_prediction = spec.taught_prediction
     if taught_prediction is None:
         taught_prediction = task.checked_reward_scale(config.gamma)  # the scale at this gamma (None: p_I)

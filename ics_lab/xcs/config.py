@@ -40,8 +40,8 @@ class XCSConfig:
       then cannot subsume the second child (it is inserted instead). The default keeps
       earlier results identical. On Woods2 (no teacher, 20 seeds x 2000 problems) the two
       orders are alike: steps to food 4.68 and 4.23 at exploit problem 100, 1.93 and 1.78
-      at 500, 1.686 both at 1000 and 2000, each within the other's 95% interval (the
-      README has the table and the command).
+      at 500, 1.686 both at 1000 and 2000, each within the other's 95% interval
+      (docs/xcs.md has the table and the command).
     - ``truncation``: what a multi-step problem cut at a step limit (not at its goal) does
       with its last action set, which was paid r and waits for the next state's prediction
       (``XCS.end_problem``). ``forget`` (the default, as XCSJava): it is dropped, neither
@@ -50,7 +50,7 @@ class XCSConfig:
       (the cut is the experimenter's, not the environment's; a task says so with discount 1
       at its last step), and the GA may run in it. The default keeps earlier results
       identical; on Woods2 cut after 10 steps (20 seeds x 1000 problems, no teacher and the
-      oracle) the two are alike, each within the other's 95% interval (the README has the
+      oracle) the two are alike, each within the other's 95% interval (docs/xcs.md has the
       table and the command).
     - ``tie_tolerance``: predictions within this fraction of the best one (relative to
       max(|best|, 1)) are ties, which a greedy step breaks at random. The fitness-weighted
@@ -63,7 +63,7 @@ class XCSConfig:
       default): every rule of the match set that advocates the taught action, as any step.
       ``rule``: the taught rule alone. A general rule that advocates the taught action is
       then not paid for the teacher's moves, which are right where the rule is tested only
-      by them (measured on Woods2: the README's teaching table).
+      by them (measured on Woods2: the teaching table of docs/woods2.md).
     - ``protect_taught``: a taught rule is not deleted while its experience is at most
       theta_del, the experience after which deletion trusts a rule's fitness (the default
       False deletes it like any rule).
@@ -75,8 +75,8 @@ class XCSConfig:
       only. A fully specific taught rule is accurate, so it is picked as a parent often, and
       its unmutated children are copies that join it (numerosity + 1): on Woods2 the taught
       rules grew from the 84 copies the teacher made to about 177 microclassifiers (22% of
-      N=800) by problem 300, room and fitness the general rules needed (the README's
-      teaching study).
+      N=800) by problem 300, room and fitness the general rules needed (the teaching study
+      of docs/woods2.md).
     """
 
     N: int = 800  # maximum population size, in microclassifiers

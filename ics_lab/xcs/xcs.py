@@ -49,7 +49,7 @@ def inverse_power(x: np.ndarray, exponent: float) -> np.ndarray:
     of cases, so a run's floats, and in time its decisions, depended on whether the CPU has
     AVX-512. The C library's ``pow`` is what numpy itself calls on every other CPU, so this
     gives the bits numpy gave there. (glibc takes other code for ``pow`` on a CPU without FMA,
-    which may round a hard case otherwise: see the README on what holds across machines.)
+    which may round a hard case otherwise: see docs/reproducibility.md.)
     """
     return np.array([math.pow(v, -exponent) for v in x.tolist()], dtype=float)
 
