@@ -69,7 +69,7 @@ def main(argv: list[str]) -> int:
         return 0
     if command == "write" and len(args) == 2:
         lock, frozen = Path(args[0]), pins(Path(args[1]).read_text())
-        body = "".join(f"{name}=={version}\n" for _, (name, version) in sorted(frozen.items()))
+        body = "".join(f"{name}=={version}\n" for name, version in frozen.values())  # in pip freeze's order
         facts = (f"# python: {platform.python_version()}\n# platform: {platform.system()} {platform.machine()}\n"
                  f"# pip: {pip_version()}\n# made: {datetime.date.today().isoformat()}\n")
         temporary = lock.with_name(lock.name + ".tmp")
