@@ -29,3 +29,4 @@ nav:
   - Comparing teachers: comparing.md
   - Same seed, same numbers: reproducibility.md
   - Speed: speed.md
+  - Working on ics-lab: development.md
