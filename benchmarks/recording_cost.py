@@ -9,6 +9,7 @@ imported before the timings; the import, paid once by a process that records, is
 printed on its own.
 
     python benchmarks/recording_cost.py [--task wall_follow] [--problems 12] [--repeats 7]
+    python benchmarks/recording_cost.py --baseline REV [--turns 3]   (this tree and git revision REV in turns)
 """
 
 from __future__ import annotations
@@ -19,11 +20,16 @@ import tempfile
 import time
 from pathlib import Path
 
+
 import numpy as np
 from scipy import stats
 
 from ics_lab.runs.run import RunSpec, run
+from _side_by_side import Figure, add_options, forwarded, side_by_side
 
+FIGURES = (Figure("seconds without recording", r"median ([0-9.]+) s without recording", "lower"),
+           Figure("seconds with recording", r"s without recording, ([0-9.]+) s with", "lower"),
+           Figure("slowdown %", r"slowdown median ([-+0-9.]+)%", "lower"))
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -33,7 +39,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=7, help="pairs of runs (default 7)")
     parser.add_argument("--image-interval", type=int, default=None, help="steps between camera frames "
                         "(default: the run's default)")
+    add_options(parser)
     args = parser.parse_args(argv)
+    if args.baseline:
+        return side_by_side("recording_cost.py", args.baseline, args.turns, forwarded(argv), FIGURES)
     from ics_lab.plugins import load_task
 
     start = time.perf_counter()

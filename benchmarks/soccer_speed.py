@@ -17,6 +17,7 @@ observations include camera images by default, the output says so; they are meas
 as they come.
 
     python benchmarks/soccer_speed.py [--pairs 3] [--seed 0] [--control-hz HZ] [--skip-dm-control]
+    python benchmarks/soccer_speed.py --baseline REV [--turns 5]   (this tree and git revision REV in turns)
 """
 
 from __future__ import annotations
@@ -30,6 +31,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported; ics_lab.
 
 import ics_lab.sim  # noqa: E402, F401  (sets the rendering backend before mujoco or dm_control are imported)
 import numpy as np  # noqa: E402
+from _side_by_side import Figure, add_options, forwarded, side_by_side
+
+FIGURES = tuple(Figure(f"{label} real-time factor", rf"^{label}\s.*real-time factor\s+([0-9.]+)x", "higher")
+                for label in ("soccer:untaught", "soccer:taught", "dm_control:soccer"))
 
 TARGET = 20  # real-time factor we aim at for the soccer loop
 OPTIONS = {"team_size": 2, "opponents": "learners"}
@@ -113,7 +118,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--skip-dm-control", action="store_true", help="measure only the soccer task")
     parser.add_argument("--control-hz", type=float, default=None,
                         help="the robots' decisions per second (default: the task's, 5), episodes of 30 s")
+    add_options(parser)
     args = parser.parse_args(argv)
+    if args.baseline:
+        return side_by_side("soccer_speed.py", args.baseline, args.turns, forwarded(argv), FIGURES)
     if args.pairs < 1:
         parser.error("--pairs: give at least 1")
     factors = {}

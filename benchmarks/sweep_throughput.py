@@ -4,6 +4,7 @@ Each sweep runs in a fresh folder (nothing to resume). One worker runs the runs 
 this process; more workers are spawned processes, whose start-up is part of the time.
 
     python benchmarks/sweep_throughput.py [--task woods2] [--teachers none,oracle] [--seeds 4] [--problems 800]
+    python benchmarks/sweep_throughput.py --baseline REV [--turns 5]   (this tree and git revision REV in turns)
 """
 
 from __future__ import annotations
@@ -13,9 +14,14 @@ import tempfile
 import time
 from pathlib import Path
 
+
 from ics_lab.runs.run import RunSpec
 from ics_lab.sweeps.sweep import Sweep, execute_sweep
+from _side_by_side import Figure, add_options, forwarded, side_by_side
 
+FIGURES = (Figure("1 worker seconds", r"^1 worker: .* in ([0-9.]+) s", "lower"),
+           Figure("2 workers seconds", r"^2 workers: .* in ([0-9.]+) s", "lower"),
+           Figure("speed-up", r"^speed-up ([0-9.]+)x", "higher"))
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -24,7 +30,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=4)
     parser.add_argument("--problems", type=int, default=800, help="problem pairs per run (default 800)")
     parser.add_argument("--workers", type=int, default=2, help="the parallel case (default 2)")
+    add_options(parser)
     args = parser.parse_args(argv)
+    if args.baseline:
+        return side_by_side("sweep_throughput.py", args.baseline, args.turns, forwarded(argv), FIGURES)
     sweep = Sweep(RunSpec(args.task, problems=args.problems), tuple(args.teachers.split(",")), args.seeds)
     runs = len(sweep.jobs())
     times = {}

@@ -8,6 +8,7 @@ wall time of each, the ratio ics-lab / xcsf, and each one's mean steps to food
 over the last 1000 exploit problems as a sanity check.
 
     python benchmarks/woods2_speed.py [--pairs 5000] [--seed 0]
+    python benchmarks/woods2_speed.py --baseline REV [--turns 5]   (this tree and git revision REV in turns)
 
 xcsf comes with the ``dev`` extra, which ``scripts/setup`` installs.
 """
@@ -22,9 +23,14 @@ from typing import Any
 
 import numpy as np
 
+
 from ics_lab.plugins import load_task
 from ics_lab.xcs import XCS, XCSConfig
+from _side_by_side import Figure, add_options, forwarded, side_by_side
 
+FIGURES = (Figure("ics-lab seconds", r"^ics-lab\s+([0-9.]+) s", "lower"),
+           Figure("xcsf seconds", r"^xcsf\s+([0-9.]+) s", "lower"),
+           Figure("ics-lab / xcsf", r"^ratio ics-lab / xcsf = ([0-9.]+)", "lower"))
 
 class IcsLabLearner:
     name = "ics-lab"
@@ -108,7 +114,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--pairs", type=int, default=5000, help="explore+exploit problem pairs (default 5000)")
     parser.add_argument("--seed", type=int, default=0)
+    add_options(parser)
     args = parser.parse_args(argv)
+    if args.baseline:
+        return side_by_side("woods2_speed.py", args.baseline, args.turns, forwarded(argv), FIGURES)
     try:
         import xcsf  # noqa: F401
     except ImportError:
