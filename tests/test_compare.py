@@ -15,6 +15,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from ics_lab.errors import ConfigError, IcsLabError, UnknownNameError
+from ics_lab.cli.report import compare_text
 from ics_lab.sweeps.compare import compare
 from ics_lab.runs.run import RunSpec
 from ics_lab.analysis.stats import bootstrap_interval, holm, mann_whitney
@@ -106,7 +107,8 @@ def _hand_table():
 
 
 def test_summary_and_tests_of_a_hand_made_table():
-    from ics_lab.sweeps.compare import format_comparison, pairwise_tests
+    from ics_lab.cli.report import comparison_text as format_comparison
+    from ics_lab.sweeps.compare import pairwise_tests
     from ics_lab.analysis.summary import summarize
 
     def bootstrap_summary(table, metrics, milestones):
@@ -147,7 +149,8 @@ def test_difference_interval_by_hand():
 
 
 def test_the_tests_carry_the_difference_of_the_means_and_the_text_prints_it():
-    from ics_lab.sweeps.compare import format_comparison, pairwise_tests
+    from ics_lab.cli.report import comparison_text as format_comparison
+    from ics_lab.sweeps.compare import pairwise_tests
     from ics_lab.analysis.summary import summarize
 
     table = _hand_table()
@@ -193,7 +196,8 @@ def _learning_steps_table():
 
 
 def test_learning_steps_compare_learners_at_equal_experience():
-    from ics_lab.sweeps.compare import format_comparison, pairwise_tests
+    from ics_lab.cli.report import comparison_text as format_comparison
+    from ics_lab.sweeps.compare import pairwise_tests
     from ics_lab.analysis.summary import moving_average, run_curves, summarize
 
     table = _learning_steps_table()
@@ -232,7 +236,7 @@ def test_compare_counts_learning_steps_and_refuses_a_milestone_no_run_reaches(sm
     from ics_lab.analysis.summary import run_curves
 
     out, _ = small_sweep
-    text = compare(SMALL, out, workers=1, quiet=True, count="steps")  # the runs are kept: no run again
+    text = compare_text(compare(SMALL, out, workers=1, quiet=True, count="steps"))  # the runs are kept: no run again
     assert "0 computed now" in text and "learning step k" in text
     reach = min(f["curves"].shape[1] for f in run_curves(read_table(out / "results.parquet"), "steps",
                                                          count="steps").values())
@@ -255,9 +259,9 @@ def test_stuck_problems_are_counted_apart_by_steps_to_goal():
 
 def test_compare_prints_another_metric_and_the_papers_counting(small_sweep):
     out, _ = small_sweep
-    goal = compare(SMALL, out, workers=1, quiet=True, metric="goal")  # the runs are kept: no run again
+    goal = compare_text(compare(SMALL, out, workers=1, quiet=True, metric="goal"))  # the runs are kept: no run again
     assert goal.startswith("goal (higher is better") and "0 computed now" in goal
-    every = compare(SMALL, out, workers=1, quiet=True, count="every", milestones=[60])
+    every = compare_text(compare(SMALL, out, workers=1, quiet=True, count="every", milestones=[60]))
     assert "the mean over problems, explore and exploit," in every and "k=60" in every
     compare(SMALL, out, workers=1, quiet=True)  # the tables as the other tests read them
 
@@ -295,7 +299,7 @@ def test_grid_errors(pairs, needle):
 @pytest.fixture(scope="module")
 def small_sweep(tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep") / "one-worker"
-    text = compare(SMALL, out, workers=1, quiet=True)
+    text = compare_text(compare(SMALL, out, workers=1, quiet=True))
     return out, text
 
 
@@ -460,7 +464,7 @@ def test_a_failed_run_is_reported_and_redone(tmp_path, monkeypatch):
     assert "disk trouble" in (tmp_path / "runs" / "oracle-s1" / "error.txt").read_text()
     assert len(list(tmp_path.glob("runs/*/run.json"))) == 3 and not (tmp_path / "results.parquet").exists()
     monkeypatch.setattr(backends, "run", real)
-    text = compare(SMALL, tmp_path, workers=1, quiet=True)
+    text = compare_text(compare(SMALL, tmp_path, workers=1, quiet=True))
     assert "3 kept from before, 1 computed now" in text and not (tmp_path / "runs" / "oracle-s1" / "error.txt").exists()
 
 
@@ -587,7 +591,8 @@ def test_ratio_interval_by_hand():
 
 
 def test_the_tests_carry_the_ratio_of_the_means_and_the_text_prints_it_where_it_means_something():
-    from ics_lab.sweeps.compare import format_comparison, pairwise_tests
+    from ics_lab.cli.report import comparison_text as format_comparison
+    from ics_lab.sweeps.compare import pairwise_tests
     from ics_lab.analysis.summary import summarize
 
     table = _hand_table()

@@ -145,9 +145,10 @@ def test_plugins_are_found_outside_the_repository(tmp_path):
 
 
 def test_reproduce_writes_tables_and_plots(tmp_path):
+    from ics_lab.cli.report import reproduce_text
     from ics_lab.sweeps.paper import reproduce
 
-    text = reproduce(tmp_path / "paper", seeds=2, problems=20, workers=1, quiet=True)
+    text = reproduce_text(reproduce(tmp_path / "paper", seeds=2, problems=20, workers=1, quiet=True))
     assert "k=20" in text and "oracle" in text and "none" in text
     for name in ("results.parquet", "results.csv", "summary.csv", "steps.png", "system_error.png"):
         assert (tmp_path / "paper" / name).is_file(), name

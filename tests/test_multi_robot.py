@@ -14,6 +14,7 @@ import pytest
 
 from ics_lab.display.read import Recording
 from ics_lab.errors import ConfigError, UnknownNameError
+from ics_lab.cli.report import compare_text
 from ics_lab.sweeps.compare import compare
 from ics_lab.populations.evaluate import evaluate, sample_states
 from ics_lab.runs.run import RunSpec, run
@@ -191,7 +192,7 @@ def test_compare_summarises_each_robot(tmp_path):
     sweep = Sweep(RunSpec("wall_follow", problems=2, teachings=10, steps_per_teaching=5,
                           task_options={"robots": 2, "episode_steps": 30}),
                   ("wall_follower+none", "none"), 2)
-    text = compare(sweep, tmp_path, workers=1, quiet=True)
+    text = compare_text(compare(sweep, tmp_path, workers=1, quiet=True))
     summary = pq.read_table(tmp_path / "summary.parquet").to_pydict()
     units = set(zip(summary["teacher"], summary["group"]))
     assert units == {("wall_follower+none", "robot0"), ("wall_follower+none", "robot1"), ("none", "robot0"),

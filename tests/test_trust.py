@@ -15,6 +15,7 @@ import pyarrow as pa
 import pytest
 
 from ics_lab.errors import ConfigError, FileFormatError
+from ics_lab.cli.report import compare_text
 from ics_lab.sweeps.compare import compare
 from ics_lab.runs.run import RunSpec, computed_with, run
 from ics_lab.sweeps.sweep import Sweep
@@ -202,7 +203,7 @@ def test_a_resumed_sweep_recomputes_the_runs_of_other_code_and_says_so(tmp_path,
     meta_path.write_text(json.dumps(meta))
     kept = (tmp_path / "runs" / "none-s0" / "run.json").stat().st_mtime_ns
     stream = io.StringIO()
-    text = compare(TINY, tmp_path, workers=1, stream=stream)
+    text = compare_text(compare(TINY, tmp_path, workers=1, stream=stream))
     log = stream.getvalue()
     assert "1 finished run computed by other code (code fingerprint 0123456789abcdef there" in log
     assert log.splitlines()[1].endswith("numbers: oracle-s0") and "1 computed now" in text
@@ -342,7 +343,7 @@ def test_a_damaged_table_of_a_kept_run_is_computed_again(tmp_path):
     compare(TINY, tmp_path, workers=1, quiet=True)
     (tmp_path / "runs" / "none-s0" / "results.parquet").write_bytes(b"not parquet")
     stream = io.StringIO()
-    text = compare(TINY, tmp_path, workers=1, stream=stream)
+    text = compare_text(compare(TINY, tmp_path, workers=1, stream=stream))
     assert "1 already finished; 1 to run" in stream.getvalue() and "1 kept from before, 1 computed now" in text
 
 

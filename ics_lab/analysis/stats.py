@@ -11,6 +11,7 @@ from collections.abc import Callable
 import numpy as np
 
 RESAMPLES = 9999
+ALPHA = 0.05  # the level at which a comparison calls one teacher better
 
 
 def bootstrap_interval(samples: np.ndarray | list[float], level: float = 0.95, resamples: int = RESAMPLES,

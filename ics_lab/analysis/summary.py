@@ -277,65 +277,11 @@ def final_means(table: pa.Table, metric: str = "steps", last: int = 1000,
     return out
 
 
-def format_final(table: pa.Table, last: int = 1000, metric: str = "steps", group_by: GroupBy = "robot") -> str:
-    lines = []
+def final_figures(table: pa.Table, last: int = 1000, metric: str = "steps",
+                  group_by: GroupBy = "robot") -> list[dict]:
+    """Per teacher (and group): the mean, min and max over runs of each run's mean of the metric
+    over its last ``last`` exploit problems (or all it has, ``problems``), and the runs."""
     length = {teacher: curve.shape[1] for teacher, curve in curves(table, metric, window=1, group_by=group_by).items()}
-    width = max([16] + [len(teacher) + 2 for teacher in length])
-    for teacher, means in final_means(table, metric=metric, last=last, group_by=group_by).items():
-        n = min(last, length[teacher])
-        lines.append(f"  {teacher:<{width}}{metric} over the last {n} exploit problems, per run: mean {means.mean():.3f}, "
-                     f"min {means.min():.3f}, max {means.max():.3f} ({len(means)} runs)")
-    return "\n".join(lines) + "\n"
-
-
-INTERVAL_NAMES = {"t": "Student-t", "bootstrap": "bootstrap"}
-
-
-def format_summary(rows: list[dict], interval: str = "t", digits: int = 2, goal: str = "",
-                   effort: bool = False, count: str = "exploit") -> str:
-    """The summary as text: per setting and metric, a line per teacher (and group) with
-    milestones across; ``goal`` ("lower is better") heads each metric, and ``effort`` adds
-    the teaching effort used up to the last milestone."""
-    from tabulate import tabulate
-
-    milestones = sorted({r["problem"] for r in rows})
-    lines = []
-    for setting in dict.fromkeys(r["setting"] for r in rows):
-        for metric in dict.fromkeys(r["metric"] for r in rows if r["setting"] == setting):
-            fmt = f"{{:.{max(digits, 4) if metric == 'system_error' else digits}f}}"
-            if count == "steps":
-                over = (f"the last {WINDOW} exploit problems run before learning step k, or all where fewer have "
-                        "run (learning steps: explore steps, taught ones included)")
-            else:
-                problems = "exploit problems" if count == "exploit" else "problems, explore and exploit,"
-                over = f"{problems} k-{WINDOW - 1}..k, 1..k for k < {WINDOW}"
-            head = (f"{setting + ': ' if setting else ''}{metric} ({goal + '; ' if goal else ''}at k: the mean over "
-                    f"{over}; 95% {INTERVAL_NAMES[interval]} interval over runs")
-            head += (f"; teaching effort and learning steps (explore steps, taught ones included): the mean "
-                     f"used up to k={max(milestones)})") if effort else ")"
-            lines.append(head)
-            table = []
-            chosen = [r for r in rows if (r["setting"], r["metric"]) == (setting, metric)]
-            for group, teacher in dict.fromkeys((r["group"], r["teacher"]) for r in chosen):
-                cells = {r["problem"]: r for r in chosen if (r["group"], r["teacher"]) == (group, teacher)}
-                last = cells[max(cells)]
-                line = [label(teacher, group), last["runs"]] + [_cell(cells.get(k), fmt) for k in milestones]
-                if effort:
-                    line += [f"{last['teachings']:.1f}", f"{last['taught_steps']:.1f}",
-                             f"{last['learning_steps']:.0f}"]
-                table.append(line)
-            headers = ["teacher", "runs"] + [f"k={k}" for k in milestones] + \
-                (["teachings", "taught steps", "learning steps"] if effort else [])
-            text = tabulate(table, headers, tablefmt="plain", disable_numparse=True,
-                            colalign=("left",) + ("right",) * (len(headers) - 1))
-            lines += ["  " + line for line in text.splitlines()]
-            lines.append("")
-    return "\n".join(lines).rstrip() + "\n"
-
-
-def _cell(row: dict | None, fmt: str) -> str:
-    if row is None:
-        return ""
-    if row["ci_low"] != row["ci_low"]:  # one run: no interval
-        return fmt.format(row["mean"])
-    return f"{fmt.format(row['mean'])} [{fmt.format(row['ci_low'])}, {fmt.format(row['ci_high'])}]"
+    return [{"teacher": teacher, "metric": metric, "problems": min(last, length[teacher]), "mean": float(means.mean()),
+             "min": float(means.min()), "max": float(means.max()), "runs": len(means)}
+            for teacher, means in final_means(table, metric=metric, last=last, group_by=group_by).items()]

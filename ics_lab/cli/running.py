@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ics_lab.cli.arguments import (add_learning_options, image_interval, interval, live_target, realtime_factor, spec_of,
                                   task_spec)
-from ics_lab.cli.report import print_evaluation
+from ics_lab.cli.report import final_text, print_evaluation, summary_text
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL
 
 
@@ -17,7 +17,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from ics_lab.store.results import to_arrow
     from ics_lab.runs.run import run
     from ics_lab.store.populations import population_files
-    from ics_lab.analysis.summary import format_final, format_summary, milestones_for, summarize
+    from ics_lab.analysis.summary import final_figures, milestones_for, summarize
     from ics_lab.plugins import load_task
 
     spec = spec_of(args, args.task, args.teacher, args.seed, args.problems)
@@ -41,9 +41,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     table = to_arrow(result.columns)
     task_cls = load_task(args.task)
     metrics = result.task_metrics
-    print(format_summary(summarize(table, metrics=metrics, milestones=milestones_for(args.problems),
-                                   group_by=task_cls.group_by)), end="")
-    print(format_final(table, metric=metrics[0], group_by=task_cls.group_by), end="")
+    print(summary_text(summarize(table, metrics=metrics, milestones=milestones_for(args.problems),
+                                 group_by=task_cls.group_by)), end="")
+    print(final_text(final_figures(table, metric=metrics[0], group_by=task_cls.group_by)), end="")
     if task_cls.baselines:
         print_evaluation(task_spec(args, args.task), list(task_cls.baselines) + [args.out], 5, 2024,
                           title="greedy episodes beside the baselines")

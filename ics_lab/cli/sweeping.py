@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ics_lab.cli.report import compare_text, reproduce_text
 from ics_lab.cli.arguments import add_learning_options, image_interval, interval, seed_range, spec_of
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL
 from ics_lab.errors import ConfigError
@@ -28,12 +29,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
                   grid=parse_grid(args.task, args.grid), record=args.record,
                   image_interval=interval(args, args.record != "none"), first_seed=first)
     try:
-        text = compare(sweep, Path(args.out), milestones=milestones, workers=args.workers, backend=args.backend,
+        found = compare(sweep, Path(args.out), milestones=milestones, workers=args.workers, backend=args.backend,
                        address=args.ray_address, force=args.force, quiet=args.quiet, metric=args.metric,
                        count=args.count)
     except KeyboardInterrupt:
         return sweep_interrupted()
-    print(text, end="")
+    print(compare_text(found), end="")
     print(f"wrote {args.out}/results.parquet, results.csv, summary.csv, tests.csv, curves.png, effort.png, "
           f"runs/{' (with run.rrd: ics-lab view ' + args.out + '/runs/NAME)' if args.record != 'none' else ''}")
     return 0
@@ -96,12 +97,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from ics_lab.sweeps.paper import reproduce
 
     try:
-        text = reproduce(Path(args.out), teachers=args.teachers.split(","), seeds=args.seeds,
+        found = reproduce(Path(args.out), teachers=args.teachers.split(","), seeds=args.seeds,
                          problems=args.problems, workers=args.workers, base=spec_of(args, args.task),
                          overwrite=args.force, quiet=args.quiet)
     except KeyboardInterrupt:
         return sweep_interrupted()
-    print(text, end="")
+    print(reproduce_text(found), end="")
     print(f"wrote {args.out}/results.parquet, results.csv, summary.csv, steps.png, system_error.png, runs/")
     return 0
 

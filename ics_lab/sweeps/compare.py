@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 from pathlib import Path
 
 from typing import TextIO
@@ -28,13 +29,11 @@ from ics_lab.errors import ConfigError, UnknownNameError, did_you_mean
 from ics_lab.sweeps.grid import option_values
 from ics_lab.analysis.plots import plot_curves, plot_effort
 from ics_lab.store.results import read_table, to_arrow, write_table
-from ics_lab.analysis.stats import difference_interval, holm, mann_whitney, ratio_interval
-from ics_lab.analysis.summary import (COUNTS, GroupBy, format_summary, milestones_for, run_curves,
-                                        step_milestones_for, summarize)
+from ics_lab.analysis.stats import ALPHA, difference_interval, holm, mann_whitney, ratio_interval
+from ics_lab.analysis.summary import COUNTS, GroupBy, milestones_for, run_curves, step_milestones_for, summarize
 from ics_lab.sweeps.sweep import Sweep, SweepResult, execute_sweep
 from ics_lab.plugins import load_task
 
-ALPHA = 0.05
 # What --metric may name besides the task's summary metrics, and whether lower is better: goal,
 # the share of problems that ended at their goal (not cut at the step limit), and steps_to_goal,
 # the steps of those problems alone (summary.DERIVED_METRICS).
@@ -107,76 +106,18 @@ def _rows_table(rows: list[dict], names: tuple[str, ...]) -> pa.Table:
     return to_arrow({name: [r[name] for r in rows] for name in names})
 
 
-def format_comparison(summary: list[dict], tests: list[dict], metric: str, lower_is_better: bool,
-                      count: str = "exploit") -> str:
-    """The summary of the main metric with its teaching effort, then per setting the
-    pairwise tests and their verdicts."""
-    from tabulate import tabulate
+@dataclass(frozen=True)
+class Comparison:
+    """What ``compare`` found: the summary and test rows (as summary.csv and tests.csv hold them),
+    the metric tested and which way is better, how problems were counted, and the sweep's result
+    (runs kept, computed, redone)."""
 
-    rows = [r for r in summary if r["metric"] == metric]
-    milestones = sorted({r["problem"] for r in rows})
-    goal = "lower is better" if lower_is_better else "higher is better"
-    lines = []
-    for setting in dict.fromkeys(r["setting"] for r in rows):
-        lines += format_summary([r for r in rows if r["setting"] == setting], interval="bootstrap", digits=3,
-                                goal=goal, effort=True, count=count).rstrip("\n").splitlines()
-        pairs = [t for t in tests if t["setting"] == setting]
-        if pairs:
-            several = any(t["group"] for t in pairs)
-            lines.append("  Mann-Whitney U tests (two-sided; p Holm-adjusted over the pairs"
-                         f"{' of one robot' if several else ''}; A = P(a > b); * p < {ALPHA}):")
-
-            def name(t: dict) -> str:
-                return f"{t['group'] + ': ' if t['group'] else ''}{t['teacher_a']} vs {t['teacher_b']}"
-
-            for cell in (_test_cell, _difference_cell, _ratio_cell):
-                if cell is _difference_cell:
-                    lines.append("  difference of the means, a - b, with its 95% bootstrap interval (each "
-                                 "teacher's runs resampled on their own):")
-                if cell is _ratio_cell:
-                    if all(t["ratio"] != t["ratio"] for t in pairs):  # a metric that can be negative
-                        continue
-                    lines.append("  ratio of the means, a / b, with its 95% bootstrap interval:")
-                table = []
-                for pair in dict.fromkeys(name(t) for t in pairs):
-                    cells = {t["problem"]: t for t in pairs if name(t) == pair}
-                    table.append([pair] + [cell(cells.get(k)) for k in milestones])
-                text = tabulate(table, [""] + [f"k={k}" for k in milestones], tablefmt="plain", disable_numparse=True,
-                                colalign=("left",) + ("right",) * len(milestones))
-                lines += ["  " + line for line in text.splitlines()]
-            verdicts: dict[tuple, list[str]] = {}
-            for t in pairs:
-                if t["better"]:
-                    other = t["teacher_b"] if t["better"] == t["teacher_a"] else t["teacher_a"]
-                    verdicts.setdefault((t["group"], t["better"], other), []).append(str(t["problem"]))
-            for (group, better, other), ks in verdicts.items():
-                lines.append(f"  {group + ': ' if group else ''}{better} is better than {other} at k={', '.join(ks)}")
-            if not verdicts:
-                lines.append("  no significant difference between teachers")
-        lines.append("")
-    return "\n".join(lines)
-
-
-def _difference_cell(row: dict | None) -> str:
-    if row is None or row["difference"] != row["difference"]:
-        return ""
-    if row["diff_low"] != row["diff_low"]:
-        return f"{row['difference']:+.3f}"
-    return f"{row['difference']:+.3f} [{row['diff_low']:+.3f}, {row['diff_high']:+.3f}]"
-
-
-def _ratio_cell(row: dict | None) -> str:
-    if row is None or row["ratio"] != row["ratio"]:
-        return ""
-    if row["ratio_low"] != row["ratio_low"]:
-        return f"{row['ratio']:.3f}"
-    return f"{row['ratio']:.3f} [{row['ratio_low']:.3f}, {row['ratio_high']:.3f}]"
-
-
-def _test_cell(row: dict | None) -> str:
-    if row is None or row["p_holm"] != row["p_holm"]:
-        return ""
-    return f"p={row['p_holm']:.2g}{'*' if row['p_holm'] < ALPHA else ' '} A={row['prob_a_greater']:.2f}"
+    summary: list[dict]
+    tests: list[dict]
+    metric: str
+    lower_is_better: bool
+    count: str
+    sweep: SweepResult
 
 
 def _step_milestones(table: pa.Table, metric: str, milestones: list[int] | None, group_by: GroupBy) -> list[int]:
@@ -198,8 +139,9 @@ def _step_milestones(table: pa.Table, metric: str, milestones: list[int] | None,
 
 def compare(sweep: Sweep, out: Path, *, milestones: list[int] | None = None, workers: int | None = None,
             backend: str = "local", address: str | None = None, force: bool = False, quiet: bool = False,
-            stream: TextIO | None = None, metric: str | None = None, count: str = "exploit") -> str:
-    """Run the sweep (resuming in ``out``), then write the table, summary, tests and plots; returns the text.
+            stream: TextIO | None = None, metric: str | None = None, count: str = "exploit") -> Comparison:
+    """Run the sweep (resuming in ``out``), then write the table, summary, tests and plots; returns them
+    (``ics_lab.cli.report.comparison_text`` makes the text ``ics-lab compare`` prints).
     The folder is held for this process all along (a second sweep on it is refused).
 
     ``metric`` is the one printed and tested (default: the task's main one; the summary holds
@@ -249,7 +191,4 @@ def compare(sweep: Sweep, out: Path, *, milestones: list[int] | None = None, wor
 
     result = execute_sweep(sweep, out, workers=workers, backend=backend, address=address, force=force,
                            quiet=quiet, stream=stream, then=write)
-    text = format_comparison(written["summary"], written["tests"], metric, lower, count)
-    redone = f", {result.redone} of them computed again: other code or input files" if result.redone else ""
-    return text + (f"{len(result.jobs)} runs ({result.kept} kept from before, {result.computed} computed now in "
-                   f"{result.seconds:.1f} s{redone})\n")
+    return Comparison(written["summary"], written["tests"], metric, lower, count, result)

@@ -10,7 +10,7 @@ every run (its own table and population),
 
 from __future__ import annotations
 
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TextIO
 
@@ -19,18 +19,27 @@ from ics_lab.sweeps.compare import collect
 from ics_lab.analysis.plots import plot_curves
 from ics_lab.store.results import to_arrow, write_table
 from ics_lab.runs.run import RunSpec
-from ics_lab.analysis.summary import format_final, format_summary, milestones_for, summarize
+from ics_lab.analysis.summary import final_figures, milestones_for, summarize
 from ics_lab.sweeps.sweep import Sweep, execute_sweep
 
 TABLE1_XCS = {"N": 800, "chi": 0.8, "mu": 0.04}  # Table 1's learner parameters
 WOODS2_OPTIMUM = 1.6875
 
 
+@dataclass(frozen=True)
+class Reproduction:
+    """The experiment's summary rows (summary.csv) and each teacher's final figures (the last
+    1000 exploit problems' steps, per run)."""
+
+    summary: list[dict]
+    final: list[dict]
+
+
 def reproduce(out: Path, *, teachers: tuple[str, ...] | list[str] = ("none", "oracle"), seeds: int = 10,
               problems: int = 5000, workers: int | None = None, base: RunSpec | None = None,
-              overwrite: bool = False, quiet: bool = False, stream: TextIO | None = None) -> str:
-    """Run the experiment as a sweep (resumable: the same ``out`` keeps finished runs);
-    returns the printed summary text."""
+              overwrite: bool = False, quiet: bool = False, stream: TextIO | None = None) -> Reproduction:
+    """Run the experiment as a sweep (resumable: the same ``out`` keeps finished runs); returns
+    its summary rows and final figures (``ics_lab.cli.report`` makes the text the command prints)."""
     base = base or RunSpec("woods2")
     if base.task != "woods2":
         raise ConfigError(f"reproduce {base.task!r}: the paper's experiment is on woods2")
@@ -38,6 +47,7 @@ def reproduce(out: Path, *, teachers: tuple[str, ...] | list[str] = ("none", "or
     sweep = Sweep(base, tuple(teachers), seeds)
     out = Path(out)
     rows: list[dict] = []
+    final: list[dict] = []
 
     def write(result: object) -> None:  # while the sweep still holds the folder
         table = collect(out, sweep)
@@ -47,8 +57,7 @@ def reproduce(out: Path, *, teachers: tuple[str, ...] | list[str] = ("none", "or
                     early=500)
         plot_curves(table, "system_error", out / "system_error.png", "Woods2", ylabel="system error", early=500)
         write_table(table, out / "results")  # last: results.parquet marks a complete experiment
-        rows.append({"final": format_final(table)})
+        final.extend(final_figures(table))
 
     execute_sweep(sweep, out, workers=workers, force=overwrite, quiet=quiet, stream=stream, then=write)
-    final = rows.pop()["final"]
-    return format_summary(rows) + "\n" + final
+    return Reproduction(rows, final)
