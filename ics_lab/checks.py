@@ -138,6 +138,10 @@ def check_specs(task: str | type[Task], options: dict[str, Any]) -> None:
     with made(cls, options) as env:
         n = env.n_robots
         _require(n >= 1 and len({r.name for r in env.robots}) == n, where, "give robots distinct names")
+        names = tuple(r.name for r in env.robots)
+        _require(cls.robot_names(**options) == names, where, f"robot_names(**options) gives "
+                 f"{cls.robot_names(**options)}, the built task's robots are {names}: make robot_names say "
+                 "what the task builds")
         obs_specs = env.observation_spec()
         _require(isinstance(obs_specs, tuple) and len(obs_specs) == n, where, "give a tuple of one observation spec "
                  "per robot")

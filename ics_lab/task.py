@@ -88,6 +88,14 @@ class Task(dm_env.Environment):
     _running = False  # a problem is in progress (reset() was called and no LAST came yet)
     _sizes: tuple[int, ...] | None = None  # each robot's number of actions, for checking actions
 
+    @classmethod
+    def robot_names(cls, **options: Any) -> tuple[str, ...]:
+        """The names of the robots (``robots``) of this task built with ``options``, without
+        building it: no world, no renderer (``ics-lab teach`` asks it to say who teaches whom).
+        A task whose robots depend on its options overrides it; the conformance checks compare
+        it with the built task's robots."""
+        return ("robot0",)
+
     # -- what subclasses implement ------------------------------------------------------
 
     @abc.abstractmethod

@@ -50,6 +50,7 @@ teacher's moves (docs/multi-robot.md, soccer).
 from __future__ import annotations
 
 import math
+from typing import Any
 from collections.abc import Sequence
 
 import numpy as np
@@ -121,13 +122,18 @@ class Soccer(Task):
                             "shaping": False})
     has_camera = True
 
+    @classmethod
+    def robot_names(cls, team_size: int = 1, opponents: str = "scripted", **options: Any) -> tuple[str, ...]:
+        _check_teams(team_size, opponents)
+        sides = ("blue", "yellow") if opponents == "learners" else ("blue",)  # the learners' robots
+        return tuple(f"{side}_{role}" for side in sides for role in ROLES[team_size])
+
     def __init__(self, rng: np.random.Generator, team_size: int = 1, opponents: str = "scripted",
                  reward: str = "cooperative", shaping: bool = True, episode_steps: int = 150,
                  encoder: str = "camera+ir", noise: float = 0.05, opponent_speed: float = 0.5,
                  control_hz: float = 5.0) -> None:
-        if team_size not in ROLES or isinstance(team_size, bool):
-            raise ConfigError(f"team_size={team_size!r} is invalid: use 1 (1 vs 1) or 2 (2 vs 2)")
-        for key, value, allowed in (("opponents", opponents, OPPONENTS), ("reward", reward, REWARDS),
+        _check_teams(team_size, opponents)
+        for key, value, allowed in (("reward", reward, REWARDS),
                                     ("encoder", encoder, ENCODERS)):
             if value not in allowed:
                 raise ConfigError(f"{key}={value!r} is invalid: use one of {', '.join(allowed)}")
@@ -376,3 +382,10 @@ class Soccer(Task):
 
     def close(self) -> None:
         self.sim.close()
+
+
+def _check_teams(team_size: int, opponents: str) -> None:
+    if team_size not in ROLES or isinstance(team_size, bool):
+        raise ConfigError(f"team_size={team_size!r} is invalid: use 1 (1 vs 1) or 2 (2 vs 2)")
+    if opponents not in OPPONENTS:
+        raise ConfigError(f"opponents={opponents!r} is invalid: use one of {', '.join(OPPONENTS)}")

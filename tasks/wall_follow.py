@@ -25,6 +25,7 @@ robots are counted.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from dm_env import specs
@@ -85,6 +86,11 @@ class WallFollow(Task):
     conformance_options = ({"episode_steps": 30}, {"episode_steps": 30, "robots": 2},
                            {"episode_steps": 20, "encoder": "ir+camera"})
 
+    @classmethod
+    def robot_names(cls, robots: int = 1, **options: Any) -> tuple[str, ...]:
+        _check_robots(robots)
+        return tuple(f"robot{i}" for i in range(robots))
+
     def __init__(self, rng: np.random.Generator, arena: str = "square", side: str = "right",
                  band: str = "0.015,0.06", encoder: str = "ir", thresholds: str = "0.02,0.04,0.06,0.09",
                  episode_steps: int = 300, camera: str = "64x48", noise: float = 0.05,
@@ -124,8 +130,7 @@ class WallFollow(Task):
         self.band = (low, high)
         self.max_steps = int(episode_steps)
         self.noise = float(noise)
-        if not isinstance(robots, int) or robots < 1:
-            raise ConfigError(f"robots={robots!r} is invalid: use an integer >= 1")
+        _check_robots(robots)
         self.sim = World(arena, n_robots=robots, camera=size)
         if self.sim.has_ball:  # a loose ball and goal openings: not a room to follow walls in
             self.sim.close()
@@ -275,3 +280,8 @@ class WallFollow(Task):
 
     def close(self) -> None:
         self.sim.close()
+
+
+def _check_robots(robots: int) -> None:
+    if not isinstance(robots, int) or robots < 1:
+        raise ConfigError(f"robots={robots!r} is invalid: use an integer >= 1")

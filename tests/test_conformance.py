@@ -16,6 +16,7 @@ import re
 import subprocess
 import sys
 import textwrap
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -207,6 +208,17 @@ def test_the_checks_pass_a_good_plugin_and_name_what_a_bad_one_breaks():
     with pytest.raises(checks.ConformanceError, match=r"task 'careless' \(defaults\): step\(\[0.5\]\) \(robot 0's "
                                                       r"action 0.5\) was taken; raise an InputError"):
         checks.check_bad_actions(Careless, {})
+
+    class Renamed(woods2):
+        name = "renamed"
+
+        def __init__(self, rng, **options):
+            super().__init__(rng, **options)
+            self.robots = (replace(self.robots[0], name="mouse"),)  # robot_names still says robot0
+
+    with pytest.raises(checks.ConformanceError, match=r"task 'renamed' \(defaults\): robot_names\(\*\*options\) "
+                                                      r"gives \('robot0',\), the built task's robots are \('mouse',\)"):
+        checks.check_specs(Renamed, {})
     with pytest.raises(checks.ConformanceError, match="cannot be checked unattended"):
         checks.check_teacher("keyboard")
 

@@ -20,7 +20,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -313,6 +313,26 @@ def initial_rules(path: str, xcs: XCS, task: Task, robot: int, parameters: str) 
         raise type(exc)(f"--init-rules {text}") from None
 
 
+@contextlib.contextmanager
+def _task_options_named(task_cls: type[Task]) -> Iterator[None]:
+    """A task's refusal of an option value ("max_steps=0 is invalid: ...") as the user's
+    ``--option max_steps=0``."""
+    try:
+        yield
+    except ConfigError as exc:
+        text = str(exc)
+        if any(text.startswith(f"{name}=") for name in task_cls.options):
+            raise ConfigError(f"--option {text}") from None
+        raise
+
+
+def robot_names(spec: RunSpec) -> list[str]:
+    """The names of the robots a run of ``spec`` has, without building its task."""
+    task_cls = load_task(spec.task)
+    with _task_options_named(task_cls):
+        return list(task_cls.robot_names(**spec.task_options))
+
+
 def build(spec: RunSpec, teacher_option: str = "--teacher") -> tuple[Task, list[Session], list[str]]:
     """The task, one session per robot (its learner, teacher and budget) and each robot's
     teacher spec, seeded from ``spec.seed`` alone: the task, robot 0's learner and robot
@@ -323,13 +343,8 @@ def build(spec: RunSpec, teacher_option: str = "--teacher") -> tuple[Task, list[
     task_cls = load_task(spec.task)
     root = np.random.default_rng(spec.seed)
     task_rng, *robot_rngs = root.spawn(3)
-    try:
+    with _task_options_named(task_cls):
         task = task_cls(task_rng, **spec.task_options)
-    except ConfigError as exc:  # "max_steps=0 is invalid: ..." is the user's --option max_steps=0
-        text = str(exc)
-        if any(text.startswith(f"{name}=") for name in task_cls.options):
-            raise ConfigError(f"--option {text}") from None
-        raise
     names = [robot.name for robot in task.robots]
     teacher_specs = parse_teachers(spec.teacher, names, teacher_option)  # errors name the option
     for _ in names[1:]:

@@ -37,7 +37,7 @@ import numpy as np
 from ics_lab.errors import ConfigError, SetupError
 from ics_lab.runs.driver import Driver, Pacer
 from ics_lab.store.folders import claim_run_folder
-from ics_lab.runs.run import RunResult, RunSpec, append_rows, build, save_run, table_columns
+from ics_lab.runs.run import RunResult, RunSpec, append_rows, build, robot_names, save_run, table_columns
 from ics_lab.store.populations import population_files
 from ics_lab.store.teaching_log import FILE, TeachingLog
 from ics_lab.files import FolderLock
@@ -215,9 +215,7 @@ def teach(spec: RunSpec, out: str | Path, settings: TeachSettings, stream: IO[st
     stream = sys.stdout if stream is None else stream
     status = StatusLine(stream)
     out = Path(out)
-    probe = build(replace(spec, teacher="none"))[0]  # the robots' names, to say who teaches whom
-    names = [r.name for r in probe.robots]
-    probe.close()
+    names = robot_names(spec)  # to say who teaches whom
     if settings.robot is None:
         person = 0
     elif settings.robot in names:
