@@ -20,7 +20,7 @@ from ics_lab.mining.basic import basic_rules
 from ics_lab.mining.compaction import agreement, cra, quick_filter
 from ics_lab.mining.recycling import map_rules
 from ics_lab.mining.rules import NamedRule, RuleTable
-from ics_lab.plugins import load_task
+from ics_lab.plugins import load_task, parse_teacher
 from ics_lab.xcs import XCS, ClassifierRecord, XCSConfig
 
 from test_bad_input import fails
@@ -124,6 +124,26 @@ def test_the_population_and_its_table_act_alike(woods2_run):
     learner = load_rules(woods2_run).learner()
     states = load_task("woods2")(np.random.default_rng(0)).states()
     assert agreement(population, learner, states) == 1.0
+
+
+def test_a_policy_is_read_once_and_a_rule_set_evaluates_as_its_file(tmp_path, woods2_run):
+    """read_policy names what a text stands for; a table's rules evaluate the same whether given
+    as a RuleSet or as the file they were written to (no file is needed to pass them)."""
+    from ics_lab.populations.evaluate import evaluate
+    from ics_lab.populations.policies import (RandomActions, RuleSet, SavedPopulation, TeacherAdvice,
+                                              read_policy)
+    from ics_lab.store.populations import load_rules
+
+    table = load_rules(woods2_run)
+    path = tmp_path / "rules.csv"
+    rule_tables.write(table, path, "csv")
+    assert read_policy("random") == RandomActions()
+    assert read_policy(str(woods2_run)) == SavedPopulation(str(woods2_run))
+    assert isinstance(read_policy(str(path)), RuleSet) and read_policy(str(path)).label == str(path)
+    assert read_policy("oracle") == TeacherAdvice(parse_teacher("oracle")) and read_policy("oracle").label == "oracle"
+    spec = RunSpec("woods2")
+    from_file = evaluate(spec, str(path), episodes=3)
+    assert evaluate(spec, RuleSet(table), episodes=3) == from_file
 
 
 @pytest.mark.parametrize("content, message", [

@@ -6,12 +6,15 @@ import argparse
 import math
 
 from ics_lab.cli.arguments import add_task_option, task_spec
-from ics_lab.cli.report import print_evaluation, table
+from ics_lab.cli.report import evaluation_text, table
 from ics_lab.errors import ConfigError
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    print_evaluation(task_spec(args, args.task), args.policy, args.episodes, args.seed)
+    from ics_lab.populations.evaluate import evaluations
+
+    print(evaluation_text(evaluations(task_spec(args, args.task), args.policy, args.episodes, args.seed),
+                          args.episodes), end="")
     return 0
 
 

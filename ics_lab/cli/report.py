@@ -1,5 +1,5 @@
-"""Text made from data for the terminal: tables of figures, and the greedy evaluations a
-command prints."""
+"""Text made from data for the terminal: every table of figures a command prints (summaries,
+final figures, comparisons, greedy evaluations)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ from typing import TYPE_CHECKING
 from ics_lab.analysis.stats import ALPHA
 
 if TYPE_CHECKING:
-    from ics_lab.runs.run import RunSpec
     from ics_lab.sweeps.compare import Comparison
     from ics_lab.sweeps.paper import Reproduction
 
@@ -21,18 +20,16 @@ def table(rows: list[list[str]], headers: list[str]) -> str:
                     colalign=("left",) + ("right",) * (len(headers) - 1))
 
 
-def print_evaluation(spec: RunSpec, policies: list[str], episodes: int, seed: int, title: str = "") -> None:
-    from ics_lab.populations.evaluate import evaluate
-
-    results = {policy: evaluate(spec, policy, episodes=episodes, seed=seed) for policy in policies}
+def evaluation_text(results: dict[str, dict[str, dict[str, float]]], episodes: int, title: str = "") -> str:
+    """Greedy evaluations (``ics_lab.populations.evaluate.evaluations``) as a table: a line per
+    policy (and robot, where the task has several), a column per metric."""
     several = len(next(iter(results.values()))) > 1
     rows = {f"{policy} {robot}" if several else policy: figures
             for policy, per_robot in results.items() for robot, figures in per_robot.items()}
     names = list(next(iter(rows.values())))
-    if title:
-        print(f"{title} ({episodes} episodes each)")
-    print(table([[label] + [f"{figures[k]:.3f}" for k in names] for label, figures in rows.items()],
-                 ["policy", *names]))
+    head = f"{title} ({episodes} episodes each)\n" if title else ""
+    return head + table([[label] + [f"{figures[k]:.3f}" for k in names] for label, figures in rows.items()],
+                        ["policy", *names]) + "\n"
 
 
 INTERVAL_NAMES = {"t": "Student-t", "bootstrap": "bootstrap"}

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ics_lab.cli.arguments import (add_learning_options, image_interval, interval, live_target, realtime_factor, spec_of,
                                   task_spec)
-from ics_lab.cli.report import final_text, print_evaluation, summary_text
+from ics_lab.cli.report import evaluation_text, final_text, summary_text
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL
 
 
@@ -45,8 +45,10 @@ def cmd_run(args: argparse.Namespace) -> int:
                                  group_by=task_cls.group_by)), end="")
     print(final_text(final_figures(table, metric=metrics[0], group_by=task_cls.group_by)), end="")
     if task_cls.baselines:
-        print_evaluation(task_spec(args, args.task), list(task_cls.baselines) + [args.out], 5, 2024,
-                          title="greedy episodes beside the baselines")
+        from ics_lab.populations.evaluate import evaluations
+
+        found = evaluations(task_spec(args, args.task), [*task_cls.baselines, args.out], episodes=5, seed=2024)
+        print(evaluation_text(found, 5, title="greedy episodes beside the baselines"), end="")
     if result.pacer is not None:
         print(result.pacer.summary())
     files = population_files(result.robots)

@@ -10,7 +10,6 @@ its run's run.json, or from ``task`` where there is none.
 from __future__ import annotations
 
 import contextlib
-import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -153,14 +152,13 @@ def _evaluate(table: RuleTable, episodes: int, seed: int) -> dict[str, float]:
     from ics_lab.populations.evaluate import evaluate
     from ics_lab.runs.run import RunSpec
 
+    from ics_lab.populations.policies import RuleSet
+
     task, index = _task_for(table)
     name = task.robots[index].name
     task.close()
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "rules.parquet"
-        rule_tables.write(table, path)
-        return evaluate(RunSpec(table.task, task_options=table.task_options), str(path), episodes=episodes,
-                        seed=seed)[name]
+    return evaluate(RunSpec(table.task, task_options=table.task_options), RuleSet(table), episodes=episodes,
+                    seed=seed)[name]
 
 
 # -- compaction ------------------------------------------------------------------------------
