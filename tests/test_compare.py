@@ -22,6 +22,8 @@ from ics_lab.analysis.stats import bootstrap_interval, holm, mann_whitney
 from ics_lab.sweeps.grid import parse_grid
 from ics_lab.sweeps.sweep import Sweep
 
+from commands import command  # tests/commands.py
+
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = Sweep(RunSpec("woods2", problems=30), ("none", "oracle"), 2)
 
@@ -330,6 +332,7 @@ def test_same_results_with_one_or_two_workers(small_sweep, tmp_path):
     assert (tmp_path / "two" / "summary.csv").read_text() == (out / "summary.csv").read_text()
 
 
+@pytest.mark.slow  # a local Ray cluster starts
 def test_same_results_with_the_ray_backend(small_sweep, tmp_path):
     import ray
 
@@ -345,6 +348,7 @@ def test_same_results_with_the_ray_backend(small_sweep, tmp_path):
         (out / "runs" / runs[0] / "population.npz").read_bytes()
 
 
+@pytest.mark.slow  # three sweeps of six runs, one killed
 def test_resume_after_sigkill_keeps_finished_runs_and_gives_the_same_table(tmp_path):
     args = ["compare", "woods2", "--teachers", "none,oracle", "--seeds", "3", "--problems", "300", "--workers", "1"]
     proc = subprocess.Popen([sys.executable, "-m", "ics_lab.cli", *args, "--out", str(tmp_path / "killed")],
@@ -359,12 +363,12 @@ def test_resume_after_sigkill_keeps_finished_runs_and_gives_the_same_table(tmp_p
     finished = {p.parent.name: p.stat().st_mtime_ns for p in runs.glob("*/run.json")}
     assert 2 <= len(finished) < 6, "the kill should land mid-sweep"
     assert not (tmp_path / "killed" / "results.parquet").exists()
-    resumed = _cli(*args, "--out", str(tmp_path / "killed"))
+    resumed = command(*args, "--out", str(tmp_path / "killed"))
     assert resumed.returncode == 0, resumed.stderr
     assert f"{len(finished)} already finished" in resumed.stderr
     assert {p.parent.name: p.stat().st_mtime_ns for p in runs.glob("*/run.json") if p.parent.name in finished} \
         == finished  # kept, not redone
-    whole = _cli(*args[:-1], "2", "--out", str(tmp_path / "whole"))  # uninterrupted, and on 2 workers
+    whole = command(*args[:-1], "2", "--out", str(tmp_path / "whole"))  # uninterrupted, and on 2 workers
     assert whole.returncode == 0, whole.stderr
     assert _same_table(tmp_path / "killed" / "results.parquet", tmp_path / "whole" / "results.parquet")
     assert not list((tmp_path / "killed").rglob("*.tmp")), "no half-written file is left"
@@ -377,6 +381,7 @@ def _interruptible() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+@pytest.mark.slow  # a sweep on spawned workers, interrupted
 def test_ctrl_c_stops_the_workers_and_keeps_the_finished_runs(tmp_path):
     args = ["compare", "woods2", "--teachers", "none,oracle", "--seeds", "4", "--problems", "300", "--workers", "2",
             "--out", str(tmp_path)]
@@ -405,6 +410,7 @@ def _workers_of(pid: int) -> list[int]:
     return workers
 
 
+@pytest.mark.slow  # a sweep on spawned workers, one killed, run again
 def test_a_dead_worker_fails_its_runs_not_the_sweep(tmp_path):
     args = ["compare", "woods2", "--teachers", "none,oracle", "--seeds", "3", "--problems", "300", "--workers", "2",
             "--out", str(tmp_path)]
@@ -423,10 +429,11 @@ def test_a_dead_worker_fails_its_runs_not_the_sweep(tmp_path):
     # one run died with its worker; a fresh worker computed every other run
     assert kept == 5 and len(list((tmp_path / "runs").glob("*/error.txt"))) == 1
     assert "SIGKILL" in next((tmp_path / "runs").glob("*/error.txt")).read_text()
-    again = _cli(*args)
+    again = command(*args)
     assert again.returncode == 0 and f"{kept} already finished" in again.stderr, again.stderr
 
 
+@pytest.mark.slow  # a sweep on spawned workers, killed
 def test_workers_of_a_killed_sweep_end_quietly(tmp_path):
     """SIGTERM (a kill, not Ctrl-C) ends the sweep at once; each worker finishes its run, finds
     no one to hand it to, and ends without a traceback; the stderr pipe closes when the last
@@ -503,7 +510,7 @@ def test_progress_line_names_done_running_left(tmp_path):
     (["--teachers", "none", "--count", "steps", "--milestones", "-5"], "--milestones -5: a milestone is a number"),
 ])
 def test_cli_bad_input(tmp_path, args, needle):
-    proc = _cli("compare", "woods2", "--problems", "5", *args, "--out", str(tmp_path / "out"))
+    proc = command("compare", "woods2", "--problems", "5", *args, "--out", str(tmp_path / "out"))
     assert proc.returncode == 2 and needle in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
     assert not (tmp_path / "out").exists()  # refused before anything was written
 
@@ -511,17 +518,17 @@ def test_cli_bad_input(tmp_path, args, needle):
 def test_another_sweeps_folder_is_refused_untouched(small_sweep):
     out, _ = small_sweep
     before = _snapshot(out)
-    proc = _cli("compare", "woods2", "--teachers", "none,noisy:0.2", "--seeds", "2", "--problems", "30",
+    proc = command("compare", "woods2", "--teachers", "none,noisy:0.2", "--seeds", "2", "--problems", "30",
                 "--out", str(out))
     assert proc.returncode == 2 and "holds another sweep's results (teachers is" in proc.stderr
     assert _snapshot(out) == before
 
 
 def test_a_runs_folder_is_refused_untouched(tmp_path):
-    run = _cli("run", "woods2", "--problems", "3", "--quiet", "--out", str(tmp_path / "r"))
+    run = command("run", "woods2", "--problems", "3", "--quiet", "--out", str(tmp_path / "r"))
     assert run.returncode == 0, run.stderr
     before = _snapshot(tmp_path / "r")
-    proc = _cli("compare", "woods2", "--teachers", "none", "--problems", "3", "--out", str(tmp_path / "r"))
+    proc = command("compare", "woods2", "--teachers", "none", "--problems", "3", "--out", str(tmp_path / "r"))
     assert proc.returncode == 2 and "already holds results that are not this sweep's" in proc.stderr
     assert _snapshot(tmp_path / "r") == before
 

@@ -39,9 +39,12 @@ TASK_CASES = [pytest.param(name, options, id=f"{name}:{_label(options)}")
               for name, cls in sorted(TASKS.items()) for options in cls.conformance_options]
 OPTION_CASES = [pytest.param(name, key, id=f"{name}:{key}")
                 for name, cls in sorted(TASKS.items()) for key in cls.options]
-TEACHER_CASES = [pytest.param(teacher, task, options, id=f"{teacher}-on-{task}:{_label(options)}")
+# Every teacher on every option set of every task; beyond a task's first set (its quick one)
+# the cases are slow: four robots with cameras and the like.
+TEACHER_CASES = [pytest.param(teacher, task, options, id=f"{teacher}-on-{task}:{_label(options)}",
+                              marks=[pytest.mark.slow] if k else [])
                  for teacher in sorted(TEACHERS) for task, cls in sorted(TASKS.items())
-                 for options in cls.conformance_options]
+                 for k, options in enumerate(cls.conformance_options)]
 
 
 # -- tasks: the checks of ics_lab.checks, one test each -----------------------------------

@@ -86,6 +86,7 @@ def test_the_levels_go_from_this_cpu_down_to_the_baseline():
     assert levels(dispatched, {}) == [("this CPU", {})]  # a baseline CPU plays itself only
 
 
+@pytest.mark.slow  # every golden run again at each CPU level, in child processes
 @pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="the levels are x86-64's")
 def test_the_golden_runs_hold_at_every_cpu_level():
     plays = _this_machine()

@@ -14,6 +14,8 @@ from ics_lab.store.results import to_arrow
 from ics_lab.runs.run import RunSpec, run
 from ics_lab.analysis.summary import mean_interval, moving_average, summarize
 
+from commands import command  # tests/commands.py
+
 REQUIRED = ("run_id", "task", "teacher", "seed", "problem", "mode", "steps", "reward", "system_error",
             "macro_size", "micro_size", "teachings")
 
@@ -104,7 +106,7 @@ def cli(*args, cwd=None):
 ])
 def test_cli_bad_input_is_a_clear_error(tmp_path, args, needle):
     args = [str(tmp_path / "out") if a == "OUT" else str(tmp_path / "x.npz") if a == "NOFILE" else a for a in args]
-    proc = cli(*args)
+    proc = command(*args)
     assert proc.returncode == 2
     assert needle in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "out" / "results.parquet").exists()
@@ -113,27 +115,27 @@ def test_cli_bad_input_is_a_clear_error(tmp_path, args, needle):
 def test_cli_corrupt_population_file(tmp_path):
     bad = tmp_path / "population.npz"
     bad.write_bytes(b"not a zip file at all")
-    proc = cli("population", str(bad))
+    proc = command("population", str(bad))
     assert proc.returncode == 2 and str(bad) in proc.stderr and "Traceback" not in proc.stderr
 
 
 def test_cli_run_then_refuses_to_overwrite(tmp_path):
     out = tmp_path / "run"
-    proc = cli("run", "woods2", "--teacher", "oracle", "--problems", "20", "--out", str(out), "--quiet")
+    proc = command("run", "woods2", "--teacher", "oracle", "--problems", "20", "--out", str(out), "--quiet")
     assert proc.returncode == 0, proc.stderr
     assert "woods2-oracle-s0" in proc.stdout and "k=" in proc.stdout
     before = (out / "results.csv").read_bytes()
-    again = cli("run", "woods2", "--problems", "5", "--out", str(out), "--quiet")
+    again = command("run", "woods2", "--problems", "5", "--out", str(out), "--quiet")
     assert again.returncode == 2 and "--force" in again.stderr
     assert (out / "results.csv").read_bytes() == before
-    shown = cli("population", str(out / "population.npz"), "--limit", "3")
+    shown = command("population", str(out / "population.npz"), "--limit", "3")
     assert shown.returncode == 0 and "macroclassifiers" in shown.stdout
 
 
 def test_cli_help_on_every_command():
-    for command in ([], ["run"], ["compare"], ["reproduce"], ["tasks"], ["teachers"], ["population"], ["evaluate"],
-                    ["agree"], ["view"]):
-        proc = cli(*command, "--help")
+    for name in ([], ["run"], ["compare"], ["reproduce"], ["tasks"], ["teachers"], ["population"], ["evaluate"],
+                 ["agree"], ["view"]):
+        proc = command(*name, "--help")
         assert proc.returncode == 0 and "usage: ics-lab" in proc.stdout
 
 
@@ -188,11 +190,11 @@ def test_unwritable_output_fails_before_the_run(tmp_path):
 
 def test_run_folder_commands_and_replacing_a_recorded_run(tmp_path):
     out = tmp_path / "r"
-    assert cli("run", "woods2", "--problems", "3", "--quiet", "--record", "--out", str(out)).returncode == 0
-    shown = cli("population", str(out), "--limit", "2")  # a run folder stands for its population.npz
+    assert command("run", "woods2", "--problems", "3", "--quiet", "--record", "--out", str(out)).returncode == 0
+    shown = command("population", str(out), "--limit", "2")  # a run folder stands for its population.npz
     assert shown.returncode == 0 and "more (" in shown.stdout and "--all" in shown.stdout, shown.stderr
-    replaced = cli("run", "woods2", "--problems", "3", "--quiet", "--force", "--out", str(out))
+    replaced = command("run", "woods2", "--problems", "3", "--quiet", "--force", "--out", str(out))
     assert replaced.returncode == 0 and not (out / "run.rrd").exists()  # not the replaced run's recording
-    listed = cli("teachers")
+    listed = command("teachers")
     assert "wall_follower  sees" in listed.stdout and "(default None)" not in listed.stdout
-    assert "XCS defaults (--xcs NAME=VALUE): " in cli("tasks").stdout
+    assert "XCS defaults (--xcs NAME=VALUE): " in command("tasks").stdout

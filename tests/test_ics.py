@@ -146,6 +146,7 @@ def woods2_runs(trigger: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
     return np.array(columns["steps"])[mode == "exploit"], np.diff(taught, prepend=0)
 
 
+@pytest.mark.slow  # Woods2 runs under every trigger
 @pytest.mark.parametrize("seed", [0, 1])
 def test_triggers_on_woods2_differ_where_they_should(seed):
     any_steps, any_teachings = woods2_runs("any", seed)

@@ -34,6 +34,8 @@ from ics_lab.runs import run as run_module
 from ics_lab.runs.driver import Pacer
 from ics_lab.runs.run import RunSpec, run
 
+from commands import command  # tests/commands.py
+
 ROOT = Path(__file__).resolve().parents[1]
 ENV = {**os.environ, "PYTHONPATH": str(ROOT), "RERUN_ANALYTICS": "0"}
 TWO_ROBOTS = ("wall_follow", "--option", "robots=2", "--teacher", "wall_follower,none",
@@ -178,6 +180,7 @@ def streamed(tmp_path_factory):
                                  a=(a_out, a_err, a_seconds), b=b, seen=seen)
 
 
+@pytest.mark.slow  # a headless rerun receives live runs
 def test_a_stream_to_a_url_holds_both_robots_every_step(streamed):
     assert streamed.a[1].splitlines()[0] == f"streaming live to {streamed.url}"
     assert streamed.b.stderr.splitlines()[0] == f"streaming live to {streamed.url}"  # to the address checked
@@ -198,6 +201,7 @@ def test_a_stream_to_a_url_holds_both_robots_every_step(streamed):
     assert not (streamed.tmp / "a" / "run.rrd").exists()  # --live alone writes no file
 
 
+@pytest.mark.slow  # a headless rerun receives live runs
 def test_live_and_record_write_the_same_steps(streamed):
     """One recorder, two sinks: run.rrd and the stream hold the same rows, in the same order."""
     file = Recording(streamed.tmp / "b" / "run.rrd")
@@ -214,6 +218,7 @@ def test_live_and_record_write_the_same_steps(streamed):
     assert "run.rrd (ics-lab view" in streamed.b.stdout
 
 
+@pytest.mark.slow  # a headless rerun receives live runs
 def test_steps_arrive_while_the_run_goes(streamed):
     """The receiver's file held some of run A's steps, not none and not all, while A was still
     running (A is paced: at least 1.5 s for 60 steps, against sends every LIVE_SECONDS)."""
@@ -222,6 +227,7 @@ def test_steps_arrive_while_the_run_goes(streamed):
     assert any(0 < n < STEPS for n in seen), seen
 
 
+@pytest.mark.slow  # a headless rerun receives live runs
 def test_realtime_run_takes_at_least_simulated_time_over_the_factor(streamed):
     out, err, seconds = streamed.a
     simulated = STEPS * DT  # the robots step together: 60 steps of 0.1 s
@@ -243,6 +249,7 @@ def test_realtime_run_takes_at_least_simulated_time_over_the_factor(streamed):
     assert (figures["late_steps"] == 0) == (figures["lag_max_s"] == 0.0)
 
 
+@pytest.mark.slow  # a headless rerun receives a live run and is killed
 def test_a_viewer_that_goes_away_mid_run_costs_the_stream_only(tmp_path):
     """The receiver is killed once the first steps have arrived: the run goes on to the end,
     writes its results and its complete run.rrd, and says the stream was cut."""
@@ -345,6 +352,7 @@ def _read_line(stream, seconds: float) -> str:
     return line.decode()
 
 
+@pytest.mark.slow  # a live run serves a headless rerun
 @pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="reads the listening sockets from /proc/net/tcp")
 def test_serve_listens_on_localhost_only_and_a_viewer_gets_every_step(tmp_path):
     run_proc = subprocess.Popen([sys.executable, "-m", "ics_lab.cli", "run", *TWO_ROBOTS, "--out",
@@ -567,7 +575,7 @@ def _contents(folder: Path) -> dict[str, bytes]:
 def test_bad_realtime_and_live_options_are_one_line_errors_before_anything_is_written(tmp_path, args, message):
     for out, force in ((tmp_path / "new", ()), (tmp_path / "held", ()), (tmp_path / "held", ("--force",))):
         before = _contents(out) if out.exists() else _held(out) if out.name == "held" else None
-        proc = cli(*TWO_ROBOTS, "--out", str(out), *force, *args)
+        proc = command("run", *TWO_ROBOTS, "--out", str(out), *force, *args)
         assert proc.returncode == 2, proc.stderr
         assert re.fullmatch(f"ics-lab: error: {message}.*\n", proc.stderr), proc.stderr
         assert proc.stdout == ""
@@ -579,13 +587,13 @@ def test_a_live_url_nothing_listens_on_is_refused_and_no_results_are_written(tmp
     port = url.split(":")[2].split("/")[0]
     fix = f"ics-lab: error: --live {url}: no viewer listens on port {port}; start one with 'rerun --bind " \
           f"127.0.0.1 --port {port}', or use --live serve\n"
-    proc = cli(*TWO_ROBOTS, "--out", str(tmp_path / "new"), "--live", url, "--record")
+    proc = command("run", *TWO_ROBOTS, "--out", str(tmp_path / "new"), "--live", url, "--record")
     assert (proc.returncode, proc.stderr, proc.stdout) == (2, fix, "")
     assert not (tmp_path / "new").exists()  # checked before the folder is claimed
     before = _held(tmp_path / "held")
-    proc = cli(*TWO_ROBOTS, "--out", str(tmp_path / "held"), "--force", "--live", url)
+    proc = command("run", *TWO_ROBOTS, "--out", str(tmp_path / "held"), "--force", "--live", url)
     assert (proc.returncode, proc.stderr) == (2, fix)
     assert _contents(tmp_path / "held") == before  # refused before anything of the old run was replaced
-    proc = cli(*TWO_ROBOTS, "--out", str(tmp_path / "held"), "--live", url)  # without --force: the same
+    proc = command("run", *TWO_ROBOTS, "--out", str(tmp_path / "held"), "--live", url)  # without --force: the same
     assert (proc.returncode, proc.stderr) == (2, fix)
     assert _contents(tmp_path / "held") == before

@@ -23,6 +23,8 @@ from ics_lab.sweeps.sweep import Sweep
 from ics_lab.plugins import load_task, parse_teachers
 from ics_lab.task import LIMIT, Robot, Task
 
+from commands import command  # tests/commands.py
+
 from greedy import greedy_episodes  # tests/greedy.py
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -140,7 +142,7 @@ def test_a_two_robot_run_has_rows_populations_and_metadata_per_robot(tmp_path):
 
 def test_the_command_line_two_robot_run_and_its_recording(tmp_path):
     out = tmp_path / "two"
-    proc = _cli("run", "wall_follow", "--option", "robots=2", "--option", "episode_steps=30", "--teacher",
+    proc = command("run", "wall_follow", "--option", "robots=2", "--option", "episode_steps=30", "--teacher",
                 "wall_follower,none", "--problems", "2", "--out", str(out), "--record", "--quiet")
     assert proc.returncode == 0, proc.stderr
     assert "wall_follower+none robot0" in proc.stdout and "wall_follower+none robot1" in proc.stdout
@@ -153,7 +155,7 @@ def test_the_command_line_two_robot_run_and_its_recording(tmp_path):
         assert rec.rows[f"/world/{robot}/body"] == 1 and rec.rows[f"/{robot}/bit_names"] == 1
     taught = [d[0] for d in rec.values("/robot1/decision", "TextLog:text") if d[0].endswith("by teacher")]
     assert not taught and any(d[0].endswith("by teacher") for d in rec.values("/robot0/decision", "TextLog:text"))
-    shown = _cli("population", str(out), "--robot", "robot1", "--limit", "3")
+    shown = command("population", str(out), "--robot", "robot1", "--limit", "3")
     assert shown.returncode == 0 and "macroclassifiers" in shown.stdout, shown.stderr
     robot1 = load_population(out, "robot1")
     assert shown.stdout.splitlines()[0].startswith(f"population: {robot1.pop.macro_size} macroclassifiers, "
@@ -168,9 +170,9 @@ def test_the_command_line_two_robot_run_and_its_recording(tmp_path):
         (["compare", "wall_follow", "--option", "robots=2", "--teachers", "none,a+b+c", "--seeds", "1", "--out",
           str(tmp_path / "cmp")], "--teachers 'a+b+c' gives 3 teachers for 2 robots"),
     ]:
-        bad = _cli(*args)
+        bad = command(*args)
         assert bad.returncode == 2 and needle in bad.stderr and "Traceback" not in bad.stderr, (args, bad.stderr)
-    agree = _cli("agree", "wall_follow", str(out), str(out), "--option", "robots=2", "--robot", "robot1",
+    agree = command("agree", "wall_follow", str(out), str(out), "--option", "robots=2", "--robot", "robot1",
                  "--episodes", "1")
     assert agree.returncode == 0, agree.stderr
     # robot1's population against itself: per sampled state (robot1's, 300 of one episode), the

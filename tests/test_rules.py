@@ -5,6 +5,7 @@ the one-line errors of bad, foreign and misfitting files."""
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -83,12 +84,33 @@ def test_inserted_rules_are_stamped_with_the_learners_time():
 
 # -- rule tables --------------------------------------------------------------------------
 
+CONVERGED = Path(__file__).parent / "data" / "woods2_converged"
+CONVERGED_SPEC = RunSpec("woods2", seed=0, problems=2000)
+
+
 @pytest.fixture(scope="module")
 def woods2_run(tmp_path_factory) -> Path:
-    """A converged Woods2 population (no teacher, 2000 problems)."""
+    """A converged Woods2 run (no teacher, 2000 problems): a copy of the one stored in
+    tests/data/woods2_converged (its population, run.json and results), which
+    test_the_stored_converged_run_is_the_one_the_code_gives holds to the code."""
     out = tmp_path_factory.mktemp("woods2") / "run"
-    run(RunSpec("woods2", seed=0, problems=2000), out)
+    shutil.copytree(CONVERGED, out)
     return out
+
+
+@pytest.mark.slow  # 2000 Woods2 problems
+def test_the_stored_converged_run_is_the_one_the_code_gives(tmp_path):
+    """The run the rule-table tests read is what the code computes now. To take it again:
+    ics-lab run woods2 --seed 0 --problems 2000 --out tests/data/woods2_converged, then
+    remove results.csv."""
+    import pyarrow.parquet as pq
+
+    run(CONVERGED_SPEC, tmp_path / "run")
+    stored, now = load_population(CONVERGED), load_population(tmp_path / "run")
+    a, b = stored.population.columns(), now.population.columns()
+    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+    assert pq.read_table(CONVERGED / "results.parquet").equals(pq.read_table(tmp_path / "run" / "results.parquet"))
+    assert json.loads((CONVERGED / "run.json").read_text())["spec"] == CONVERGED_SPEC.to_dict()
 
 
 def test_every_format_reads_back_to_the_same_table(tmp_path, woods2_run):

@@ -21,6 +21,8 @@ from ics_lab.runs.run import RunSpec, computed_with, run
 from ics_lab.sweeps.sweep import Sweep
 from ics_lab.files import LOCK_NAME, FolderLock, atomic_path, write_text_atomic
 
+from commands import command  # tests/commands.py
+
 ROOT = Path(__file__).resolve().parents[1]
 TINY = Sweep(RunSpec("woods2", problems=5), ("none", "oracle"), 1)
 
@@ -47,14 +49,14 @@ def _foreign_project(root: Path) -> dict[str, bytes]:
     return _snapshot(root)
 
 
-@pytest.mark.parametrize("command", [
+@pytest.mark.parametrize("args", [
     ["compare", "woods2", "--teachers", "none", "--seeds", "1", "--problems", "2", "--force", "--workers", "1"],
     ["reproduce", "--teachers", "none", "--seeds", "1", "--problems", "2", "--force", "--workers", "1"],
     ["run", "woods2", "--problems", "2", "--force"],
 ])
-def test_force_on_a_foreign_folder_deletes_nothing(tmp_path, command):
+def test_force_on_a_foreign_folder_deletes_nothing(tmp_path, args):
     before = _foreign_project(tmp_path)
-    proc = _cli(*command, "--out", str(tmp_path))
+    proc = command(*args, "--out", str(tmp_path))
     assert proc.returncode == 2, proc.stderr
     assert "is not recognised as a" in proc.stderr and "nothing there was touched" in proc.stderr
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
@@ -84,6 +86,7 @@ def test_run_force_replaces_its_own_run_only(tmp_path):
 # -- one process per folder --------------------------------------------------------------
 
 
+@pytest.mark.slow  # a sweep in another process
 def test_a_second_sweep_on_a_busy_folder_is_refused_naming_the_holder(tmp_path):
     # the first sweep is long enough (minutes) not to end before the others start; it is killed after
     args = ["compare", "woods2", "--teachers", "none", "--seeds", "2", "--problems", "100000", "--workers", "1",
@@ -95,16 +98,16 @@ def test_a_second_sweep_on_a_busy_folder_is_refused_naming_the_holder(tmp_path):
         while time.time() < deadline and not (tmp_path / "sweep.json").exists():
             time.sleep(0.02)
         assert (tmp_path / "sweep.json").exists()
-        second = _cli(*args)
+        second = command(*args)
         assert second.returncode == 2 and f"in use by process {first.pid}" in second.stderr, second.stderr
         assert "compare woods2" in second.stderr and "Traceback" not in second.stderr
-        single = _cli("run", "woods2", "--problems", "2", "--out", str(tmp_path), "--force")
+        single = command("run", "woods2", "--problems", "2", "--out", str(tmp_path), "--force")
         assert single.returncode == 2 and f"in use by process {first.pid}" in single.stderr
         assert first.poll() is None, "the first sweep goes on"
     finally:
         first.kill()
         first.wait(timeout=60)
-    again = _cli(*args[:-4], "--problems", "3", "--workers", "1", "--out", str(tmp_path), "--force")
+    again = command(*args[:-4], "--problems", "3", "--workers", "1", "--out", str(tmp_path), "--force")
     assert again.returncode == 0, again.stderr  # the killed sweep's lock went with it
     assert len(list(tmp_path.glob("runs/*/run.json"))) == 2 and not (tmp_path / LOCK_NAME).exists()
 
@@ -361,6 +364,7 @@ def test_results_of_a_sweep_being_redone_are_not_left_as_if_complete(tmp_path, m
     assert not [name for name in ("results.parquet", "summary.csv", "tests.csv", "curves.png") if (tmp_path / name).exists()]
 
 
+@pytest.mark.slow  # a local Ray cluster starts
 def test_a_local_ray_says_where_its_services_listen(tmp_path):
     ray = pytest.importorskip("ray")
     import io

@@ -218,6 +218,7 @@ def test_agreement_by_hand():
     assert agreement_matrix([a, b], states).tolist() == [[1.0, 0.5], [0.5, 1.0]]
 
 
+@pytest.mark.slow  # trains populations, then greedy episodes of each
 def test_evaluate_and_agree_commands(tmp_path):
     import subprocess
     import sys
