@@ -6,7 +6,7 @@ import argparse
 import math
 
 from ics_lab.cli.arguments import add_task_option, task_spec
-from ics_lab.cli.report import evaluation_text, table
+from ics_lab.cli.report import basic_rules_text, compactions_text, evaluation_text, rules_text, table
 from ics_lab.errors import ConfigError
 
 
@@ -139,7 +139,7 @@ def cmd_rules(args: argparse.Namespace) -> int:
     if limit is not None and limit < 0:
         raise ConfigError(f"--limit {limit}: use a number >= 0, or --all")
     if args.rules_command == "show":
-        print(rules.show(load_rules(args.source, args.robot, args.task, options), limit, args.full, args.sort,
+        print(rules_text(load_rules(args.source, args.robot, args.task, options), limit, args.full, args.sort,
                          label=args.source))
     elif args.rules_command == "export":
         table = load_rules(args.source, args.robot, args.task, options)
@@ -155,20 +155,20 @@ def cmd_rules(args: argparse.Namespace) -> int:
         from ics_lab.plugins import load_task
 
         table = reports[0].compacted.table
-        print(rules.format_compactions(reports, what, tuple(load_task(table.task).summary_metrics) +
+        print(compactions_text(reports, what, tuple(load_task(table.task).summary_metrics) +
                                        ("optimal_steps",)))
         if args.evaluation_episodes:
             print(f"(greedy episodes: the mean over {args.evaluation_episodes} episodes of seed {args.seed}, the same "
                   "starts for every set; in brackets the full population's)")
         if len(reports) == 1:
-            print(rules.show(table, limit, sort="strength"))
+            print(rules_text(table, limit, sort="strength"))
         if args.out:
             fmt = rules.export(table, args.out, force=args.force)
             print(f"wrote {args.out} ({fmt}): {len(table)} rules")
     else:
         found, tables = rules.find_basic(args.sources, args.robot, args.task, args.min_support, not args.every_rule,
                                          args.min_experience, args.max_error, args.compact, args.episodes)
-        print(rules.format_basic(found, tables, limit, args.full))
+        print(basic_rules_text(found, tables, limit, args.full))
     return 0
 
 

@@ -3,12 +3,15 @@ final figures, comparisons, greedy evaluations)."""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from ics_lab.analysis.stats import ALPHA
 
 if TYPE_CHECKING:
     from ics_lab.sweeps.compare import Comparison
+    from ics_lab.mining.basic import BasicRule
+    from ics_lab.mining.rules import RuleTable
+    from ics_lab.populations.rules import CompactionReport
     from ics_lab.sweeps.paper import Reproduction
 
 
@@ -179,3 +182,83 @@ def compare_text(found: Comparison) -> str:
 def reproduce_text(found: Reproduction) -> str:
     """What ``ics-lab reproduce`` prints: the summary, then each teacher's final figures."""
     return summary_text(found.summary) + "\n" + final_text(found.final)
+
+
+def compactions_text(reports: list[CompactionReport], what: str, metrics: tuple[str, ...]) -> str:
+    """The compacted sets beside their full populations: rules kept, agreement, greedy figures."""
+    from tabulate import tabulate
+
+    figures = [m for m in metrics if reports and m in (reports[0].figures or {})]
+    rows = []
+    for r in reports:
+        full = r.compacted.steps["rules"]
+        rows.append([r.source, r.method, f"{len(r.compacted.table)}", f"{full}", f"{r.compacted.table.micro_size}",
+                     f"{r.agreement:.3f}"]
+                    + [f"{r.figures[m]:.3f} ({r.full_figures[m]:.3f})" for m in figures])
+    head = ["source", "method", "rules kept", "of", "micro", "agreement"] + [f"{m} (full)" for m in figures]
+    text = tabulate(rows, head, tablefmt="plain", disable_numparse=True,
+                    colalign=("left", "left") + ("right",) * (len(head) - 2))
+    return f"agreement: share of {what} where the compacted set's greedy answer is the full population's\n{text}"
+
+
+def basic_rules_text(found: list[BasicRule], tables: list[RuleTable], limit: int | None = 20, full: bool = False) -> str:
+    """The basic rules found in several runs, with their support (``limit`` at most, unless None)."""
+    from ics_lab.mining import rules as rule_tables
+    from ics_lab.mining.differences import short_condition_text
+    from ics_lab.mining.rules import NamedRule
+
+    first = tables[0]
+    lines = [f"basic rules of {len(tables)} runs ({', '.join(t.source for t in tables)}): {len(found)}"]
+    for b in found if limit is None else found[:limit]:
+        rule = NamedRule(b.condition, b.action, b.prediction, 0.0, 1.0, b.numerosity, 0)
+        care, value = rule.care_value()
+        condition = (rule_tables.rule_line(first, rule).split(" -> ")[0] if full
+                     else short_condition_text(care, value, first.bits))
+        general = b.support - b.exact
+        lines.append(f"  {condition} -> {first.actions[b.action]}  support {b.support}/{len(tables)} "
+                     f"({b.exact} exact{f', {general} by a more general rule' if general else ''}), "
+                     f"p={b.prediction:.0f}, n={b.numerosity}")
+    if limit is not None and len(found) > limit:
+        lines.append(f"  ... {len(found) - limit} more (--all shows every one)")
+    return "\n".join(lines)
+
+
+def rule_text(table: RuleTable, rule: Any, full: bool = False) -> str:
+    """One rule a line, e.g. "ir_front<0.03, ir_right>=0.09 -> turn_left  p=812 e=3 F=0.91 n=12 exp=40 (ga)":
+    the condition short (a sensor's levels and a camera object's bits as one term) or with
+    ``full`` every specified bit."""
+    from ics_lab.mining import rules as rule_tables
+    from ics_lab.mining.differences import short_condition_text
+
+    care, value = rule.care_value()
+    if full:
+        condition = rule_tables.rule_line(table, rule).split(" -> ")[0]
+    else:
+        condition = short_condition_text(care, value, table.bits)
+    return (f"{condition} -> {table.actions[rule.action]}  p={rule.prediction:.0f} e={rule.error:.0f} "
+            f"F={rule.fitness:.2f} n={rule.numerosity} exp={rule.experience} ({rule.origin})")
+
+
+def rule_table_heading(table: RuleTable, label: str | None = None) -> str:
+    """A table's first line: what it is (``label``: where it was read from), its rules, task and names."""
+    where = f"task {table.task}" + (f", encoder {table.encoder}" if table.encoder else "")
+    options = ", ".join(f"{k}={v}" for k, v in sorted(table.task_options.items()))
+    name = table.source or "rules"
+    if label is not None and label != table.source:
+        name = f"{label}{f' (from {table.source})' if table.source else ''}"
+    return (f"{name}: {len(table)} rules ({table.micro_size} micro) of {where}"
+            f"{' (' + options + ')' if options else ''}; {len(table.bits)} bits, actions "
+            f"{', '.join(table.actions)}")
+
+
+def rules_text(table: RuleTable, limit: int | None = 20, full: bool = False, sort: str = "strength",
+         label: str | None = None) -> str:
+    """``ics-lab rules show``: the table's heading, then its rules a line each (``limit`` at most)."""
+    from ics_lab.populations.rules import ordered
+
+    rules = ordered(table, sort)
+    shown = rules if limit is None else rules[:limit]
+    lines = [rule_table_heading(table, label)] + [f"  {rule_text(table, r, full)}" for r in shown]
+    if len(shown) < len(rules):
+        lines.append(f"  ... {len(rules) - len(shown)} more (--all shows every rule)")
+    return "\n".join(lines)

@@ -1,5 +1,5 @@
 """Rule tables at work (``ics-lab rules`` and ``--init-rules``): rules read from a table or a
-saved population with their names, written readably, compacted and judged on the task,
+saved population with their names, ordered, compacted and judged on the task,
 their basic rules found across runs, and recycled as a new run's initial rules.
 
 A *source* is a rule table (Parquet, CSV or text written by ``rules export``), a population
@@ -21,9 +21,8 @@ from ics_lab.errors import ConfigError, IcsLabError
 from ics_lab.mining import rules as rule_tables
 from ics_lab.mining.basic import BasicRule, basic_rules
 from ics_lab.mining.compaction import METHODS, Compacted, agreement, cra, quick_filter
-from ics_lab.mining.differences import short_condition_text
 from ics_lab.mining.recycling import map_rules
-from ics_lab.mining.rules import NamedRule, RuleTable
+from ics_lab.mining.rules import RuleTable
 from ics_lab.plugins import load_task
 from ics_lab.store.populations import load_rules
 from ics_lab.task import Task
@@ -43,48 +42,14 @@ def _written_by_us(path: Path) -> bool:
 
 # -- show ------------------------------------------------------------------------------------
 
-def _order(table: RuleTable, sort: str) -> list:
+def ordered(table: RuleTable, sort: str = "strength") -> list:
+    """The table's rules in the order ``sort`` names (``SORTS``; strongest first by default)."""
     if sort not in SORTS:
         raise ConfigError(f"--sort {sort!r}: use one of {', '.join(SORTS)}")
     keys = {"strength": lambda r: -r.numerosity * r.fitness, "numerosity": lambda r: -r.numerosity,
             "fitness": lambda r: -r.fitness, "prediction": lambda r: -r.prediction,
             "experience": lambda r: -r.experience, "specificity": lambda r: r.specificity}
     return sorted(table.rules, key=lambda r: (keys[sort](r), r.condition, r.action))
-
-
-def readable(table: RuleTable, rule: Any, full: bool = False) -> str:
-    """One rule a line, e.g. "ir_front<0.03, ir_right>=0.09 -> turn_left  p=812 e=3 F=0.91 n=12 exp=40 (ga)":
-    the condition short (a sensor's levels and a camera object's bits as one term) or with
-    ``full`` every specified bit."""
-    care, value = rule.care_value()
-    if full:
-        condition = rule_tables.rule_line(table, rule).split(" -> ")[0]
-    else:
-        condition = short_condition_text(care, value, table.bits)
-    return (f"{condition} -> {table.actions[rule.action]}  p={rule.prediction:.0f} e={rule.error:.0f} "
-            f"F={rule.fitness:.2f} n={rule.numerosity} exp={rule.experience} ({rule.origin})")
-
-
-def describe(table: RuleTable, label: str | None = None) -> str:
-    """A table's first line: what it is (``label``: where it was read from), its rules, task and names."""
-    where = f"task {table.task}" + (f", encoder {table.encoder}" if table.encoder else "")
-    options = ", ".join(f"{k}={v}" for k, v in sorted(table.task_options.items()))
-    name = table.source or "rules"
-    if label is not None and label != table.source:
-        name = f"{label}{f' (from {table.source})' if table.source else ''}"
-    return (f"{name}: {len(table)} rules ({table.micro_size} micro) of {where}"
-            f"{' (' + options + ')' if options else ''}; {len(table.bits)} bits, actions "
-            f"{', '.join(table.actions)}")
-
-
-def show(table: RuleTable, limit: int | None = 20, full: bool = False, sort: str = "strength",
-         label: str | None = None) -> str:
-    rules = _order(table, sort)
-    shown = rules if limit is None else rules[:limit]
-    lines = [describe(table, label)] + [f"  {readable(table, r, full)}" for r in shown]
-    if len(shown) < len(rules):
-        lines.append(f"  ... {len(rules) - len(shown)} more (--all shows every rule)")
-    return "\n".join(lines)
 
 
 def export(table: RuleTable, out: str | Path, fmt: str | None = None, force: bool = False) -> str:
@@ -244,22 +209,6 @@ def _compactions(source: str, methods: list[str], robot: str | None, task: str |
     return reports, what
 
 
-def format_compactions(reports: list[CompactionReport], what: str, metrics: tuple[str, ...]) -> str:
-    from tabulate import tabulate
-
-    figures = [m for m in metrics if reports and m in (reports[0].figures or {})]
-    rows = []
-    for r in reports:
-        full = r.compacted.steps["rules"]
-        rows.append([r.source, r.method, f"{len(r.compacted.table)}", f"{full}", f"{r.compacted.table.micro_size}",
-                     f"{r.agreement:.3f}"]
-                    + [f"{r.figures[m]:.3f} ({r.full_figures[m]:.3f})" for m in figures])
-    head = ["source", "method", "rules kept", "of", "micro", "agreement"] + [f"{m} (full)" for m in figures]
-    text = tabulate(rows, head, tablefmt="plain", disable_numparse=True,
-                    colalign=("left", "left") + ("right",) * (len(head) - 2))
-    return f"agreement: share of {what} where the compacted set's greedy answer is the full population's\n{text}"
-
-
 # -- basic rules -----------------------------------------------------------------------------
 
 def find_basic(sources: list[str], robot: str | None = None, task: str | None = None, min_support: int = 2,
@@ -288,23 +237,6 @@ def find_basic(sources: list[str], robot: str | None = None, task: str | None = 
     elif reliable:
         least, bound = thresholds(first, min_experience, max_error)
     return basic_rules(tables, min_support, least, bound), tables
-
-
-def format_basic(found: list[BasicRule], tables: list[RuleTable], limit: int | None = 20, full: bool = False) -> str:
-    first = tables[0]
-    lines = [f"basic rules of {len(tables)} runs ({', '.join(t.source for t in tables)}): {len(found)}"]
-    for b in found if limit is None else found[:limit]:
-        rule = NamedRule(b.condition, b.action, b.prediction, 0.0, 1.0, b.numerosity, 0)
-        care, value = rule.care_value()
-        condition = (rule_tables.rule_line(first, rule).split(" -> ")[0] if full
-                     else short_condition_text(care, value, first.bits))
-        general = b.support - b.exact
-        lines.append(f"  {condition} -> {first.actions[b.action]}  support {b.support}/{len(tables)} "
-                     f"({b.exact} exact{f', {general} by a more general rule' if general else ''}), "
-                     f"p={b.prediction:.0f}, n={b.numerosity}")
-    if limit is not None and len(found) > limit:
-        lines.append(f"  ... {len(found) - limit} more (--all shows every one)")
-    return "\n".join(lines)
 
 
 # -- recycling -------------------------------------------------------------------------------
