@@ -28,6 +28,7 @@ from pathlib import Path
 import pytest
 
 import ics_lab.display.rerun as rerun_recorder
+from ics_lab.cli.report import pacer_text
 from ics_lab.display.read import Recording
 from ics_lab.errors import ConfigError, IcsLabError
 from ics_lab.runs import run as run_module
@@ -449,7 +450,7 @@ def test_pacer_sleeps_add_up_to_simulated_time_over_the_factor(factor):
         pacer.wait(dt)
     assert sum(fake.sleeps) + n / 1024 == fake.now == n * dt / factor  # every step, the first too
     assert pacer.steps == n and pacer.late_steps == 0 and pacer.lag_sum == pacer.lag_max == 0.0
-    assert pacer.summary() == (f"real time x{factor:g}: {n} steps, 0 late; lag behind the wall clock mean "
+    assert pacer_text(pacer) == (f"real time x{factor:g}: {n} steps, 0 late; lag behind the wall clock mean "
                                "0.00 ms, max 0.0 ms")
 
 
@@ -465,7 +466,7 @@ def test_a_slow_step_shows_as_lag_and_the_loop_catches_up():
     assert pacer.late_steps == 3 and pacer.lag_max == 0.375 and pacer.lag_sum == 0.75
     assert fake.now == 8 * 0.125  # back on schedule
     assert len(fake.sleeps) == 4  # steps 1, 2, 7, 8 (step 6 is ready exactly when due)
-    assert pacer.summary() == ("real time x1: 8 steps, 3 late; lag behind the wall clock mean 93.75 ms, "
+    assert pacer_text(pacer) == ("real time x1: 8 steps, 3 late; lag behind the wall clock mean 93.75 ms, "
                                "max 375.0 ms")
 
 
@@ -544,7 +545,7 @@ def test_the_lag_figures_of_a_run_are_the_ones_its_steps_had(tmp_path, monkeypat
     figures = json.loads((tmp_path / "run.json").read_text())["realtime"]
     assert figures == {"factor": 4.0, "lag_mean_s": pytest.approx(sum(lags) / total, rel=1e-12),
                        "lag_max_s": 99.75, "late_steps": first}
-    assert result.pacer.summary() == (f"real time x4: {total} steps, {first} late; lag behind the wall clock mean "
+    assert pacer_text(result.pacer) == (f"real time x4: {total} steps, {first} late; lag behind the wall clock mean "
                                       f"{1000 * sum(lags) / total:.2f} ms, max 99750.0 ms")
 
 

@@ -12,6 +12,7 @@ if TYPE_CHECKING:
     from ics_lab.mining.basic import BasicRule
     from ics_lab.mining.rules import RuleTable
     from ics_lab.populations.rules import CompactionReport
+    from ics_lab.runs.driver import Pacer
     from ics_lab.sweeps.paper import Reproduction
 
 
@@ -262,3 +263,11 @@ def rules_text(table: RuleTable, limit: int | None = 20, full: bool = False, sor
     if len(shown) < len(rules):
         lines.append(f"  ... {len(rules) - len(shown)} more (--all shows every rule)")
     return "\n".join(lines)
+
+
+def pacer_text(pacer: Pacer) -> str:
+    """A --realtime run's pace: its steps, how many were late and by how much."""
+    if not pacer.steps:
+        return f"real time x{pacer.factor:g}: no steps"
+    return (f"real time x{pacer.factor:g}: {pacer.steps} steps, {pacer.late_steps} late; lag behind the "
+            f"wall clock mean {1000 * pacer.lag_mean:.2f} ms, max {1000 * pacer.lag_max:.1f} ms")

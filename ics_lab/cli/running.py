@@ -8,7 +8,7 @@ from pathlib import Path
 
 from ics_lab.cli.arguments import (add_learning_options, image_interval, interval, live_target, realtime_factor, spec_of,
                                   task_spec)
-from ics_lab.cli.report import evaluation_text, final_text, summary_text
+from ics_lab.cli.report import evaluation_text, final_text, pacer_text, summary_text
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL
 
 
@@ -50,7 +50,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         found = evaluations(task_spec(args, args.task), [*task_cls.baselines, args.out], episodes=5, seed=2024)
         print(evaluation_text(found, 5, title="greedy episodes beside the baselines"), end="")
     if result.pacer is not None:
-        print(result.pacer.summary())
+        print(pacer_text(result.pacer))
     files = population_files(result.robots)
     rules = ", ".join(f"{name} {x.pop.macro_size} rules ({x.pop.micro_size} micro)"
                       for name, x in zip(result.robots, result.learners))

@@ -136,12 +136,10 @@ class Pacer:
         self._start = self._clock()
         self.simulated = 0.0
 
-    def summary(self) -> str:
-        if not self.steps:
-            return f"real time x{self.factor:g}: no steps"
-        mean = self.lag_sum / self.steps
-        return (f"real time x{self.factor:g}: {self.steps} steps, {self.late_steps} late; lag behind the "
-                f"wall clock mean {1000 * mean:.2f} ms, max {1000 * self.lag_max:.1f} ms")
+    @property
+    def lag_mean(self) -> float:
+        """Seconds the steps were late on average (0 without steps)."""
+        return self.lag_sum / self.steps if self.steps else 0.0
 
 
 @dataclass
