@@ -8,6 +8,7 @@ lock, line for line.
 
 from __future__ import annotations
 
+import os
 import platform
 import subprocess
 import sys
@@ -16,7 +17,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-LOCK = ROOT / "requirements-lock.txt"
+# scripts/lock runs the suite in the environment it made, against the lock it is about to write
+LOCK = Path(os.environ.get("ICS_LAB_LOCK_FILE") or ROOT / "requirements-lock.txt")
 
 
 def _header(name: str) -> str:
