@@ -1,4 +1,5 @@
-"""The issue's learning figures, measured by the same code as `ics-lab reproduce` (slow: a few minutes)."""
+"""Learning figures of the docs, measured by the same code as `ics-lab reproduce`: minutes of learning
+runs, in the CI-only tier (scripts/test --ci)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from ics_lab.store.results import to_arrow
 from ics_lab.runs.run import RunSpec, run
 from ics_lab.analysis.summary import curves, final_means
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.ci]
 
 
 def table(teacher: str, seeds, problems: int):

@@ -55,7 +55,8 @@ def test_ci_runs_the_readme_test_command():
     ci = (ROOT / ".ci" / "run").read_text()
     assert "./scripts/test" in readme and "./scripts/test" in ci
     commands = [line.strip() for line in ci.splitlines() if line.strip() and not line.lstrip().startswith("#")]
-    assert "./scripts/test" in commands  # run as a command, not only named in a comment
+    assert "./scripts/test --ci" in commands  # run as a command, not only named in a comment
     block = re.search(r"```sh\n(.*?)```", readme, re.S).group(1)  # the README's first commands
-    assert any(line.split("#")[0].strip() == "./scripts/test" for line in block.splitlines())
+    line = next(line for line in block.splitlines() if line.split("#")[0].strip() == "./scripts/test")
+    assert "--ci" in line.split("#", 1)[1]  # the README says what CI adds
     assert "./scripts/main" in readme

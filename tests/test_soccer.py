@@ -407,6 +407,7 @@ def test_the_soccer_teachers_refuse_other_tasks():
 
 
 @pytest.mark.slow
+@pytest.mark.ci  # 12 soccer runs of 40 games: minutes on 2 cores
 def test_a_taught_team_scores_more_than_an_untaught_one_against_the_scripted_side(tmp_path):
     """The striker (seeing its robot's bits) teaches for 1000 steps of the first explore
     episodes; over exploit episodes 1-20, seeds 20-25 (used for nothing else), the taught
