@@ -549,6 +549,7 @@ def test_sweep_json_describes_the_sweep(small_sweep):
         compare(SMALL, out, backend="slurm", quiet=True)
 
 
+@pytest.mark.slow  # three sweeps, compared run by run
 def test_held_out_seeds_are_a_range(tmp_path, capsys):
     """--seeds A..B runs seeds A to B (seeds held out from choosing a setting); a run of a seed
     is the same run in any sweep; N alone keeps meaning 0..N-1, and sweep.json as before."""

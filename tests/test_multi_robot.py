@@ -190,6 +190,7 @@ def test_the_command_line_two_robot_run_and_its_recording(tmp_path):
     assert first.split()[-2:] == [agreed, agreed] and second.split()[-2:] == [agreed, agreed], agree.stdout
 
 
+@pytest.mark.slow  # a sweep of four two-robot runs
 def test_compare_summarises_each_robot(tmp_path):
     sweep = Sweep(RunSpec("wall_follow", problems=2, teachings=10, steps_per_teaching=5,
                           task_options={"robots": 2, "episode_steps": 30}),

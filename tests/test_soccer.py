@@ -256,6 +256,7 @@ def _same_column(a, b) -> bool:
     return np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
 
 
+@pytest.mark.slow  # four soccer episodes and three soccer runs
 def test_a_seed_fixes_the_episode_and_the_run_table(tmp_path):
     options = {"team_size": 2, "opponents": "scripted", "episode_steps": 40}
     assert _same(_episode(3, options), _episode(3, options))

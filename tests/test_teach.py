@@ -628,6 +628,7 @@ def test_a_killed_session_is_not_overwritten_by_the_next(tmp_path):
     assert not partial.exists() and session.end is not None and session.steps
 
 
+@pytest.mark.slow  # three sweeps of replayed sessions
 def test_a_changed_session_makes_a_resumed_sweep_compute_its_runs_again(tmp_path):
     from ics_lab.sweeps.compare import compare
     from ics_lab.sweeps.sweep import Sweep
