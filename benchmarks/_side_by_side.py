@@ -97,7 +97,8 @@ def side_by_side(script: str, revision: str, turns: int, args: list[str], figure
                 runs[which].append(proc.stdout)
     print(f"benchmarks/{script} {' '.join(args)}".rstrip() + f": {turns} runs of each version in turns "
           f"(median [range])")
-    print(f"{'figure':<28}{revision:>24}{'this tree':>24}{'this tree / REV':>17}")
+    width = max(len(figure.name) for figure in figures) + 2
+    print(f"{'figure':<{width}}{revision:>24}{'this tree':>24}{'this tree / REV':>17}")
     shown = 0
     for figure in figures:
         old_values = [figure.read(out) for out in runs["old"]]
@@ -106,7 +107,7 @@ def side_by_side(script: str, revision: str, turns: int, args: list[str], figure
             continue  # a figure one of the versions does not print
         shown += 1
         ratio = statistics.median(new_values) / statistics.median(old_values)
-        print(f"{figure.name:<28}{_cell(old_values):>24}{_cell(new_values):>24}{ratio:>16.3f}  "
+        print(f"{figure.name:<{width}}{_cell(old_values):>24}{_cell(new_values):>24}{ratio:>16.3f}  "
               f"({figure.better} is better)")
     if not shown:
         raise SystemExit(f"the two versions of benchmarks/{script} print no figure in common")
