@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ics_lab.errors import ConfigError
+from ics_lab.options import OptionSpec
 from ics_lab.sim.world import BODY_RADIUS
 from ics_lab.teacher import Teacher, View
 
@@ -34,20 +35,44 @@ class _WallTeacher(Teacher):
 
 class WallFollower(_WallTeacher):
     """Teaching based on sensor information: rules on the IR ranges only (for the right side;
-    mirrored for the left)."""
+    mirrored for the left), at the IR encoder's default levels (0.02, 0.04, 0.06, 0.09 m), so
+    that the learner's condition bits can express every rule.
+
+    ``law=reactive`` (the default) steers by the side sensor alone: it veers towards the wall
+    when the side sensor reads 0.06 or more and away below 0.02. Turned towards the wall, that
+    sensor's ray meets it at a slant and reads longer, so the robot veers on until the front
+    sensors call for a spin: it swings about +-30 degrees around the wall's direction.
+    ``law=heading`` holds the 45-degree sensor between its 0.06 and 0.09 levels instead: that
+    sensor reads shorter as the robot turns towards the wall, so the law holds the heading
+    along the wall as well as the distance (docs/wall-following.md, the teachers)."""
 
     name = "wall_follower"
     summary = "sees the IR ranges only; a reactive wall follower (teaching based on sensor information)"
     sees = "sensors"
+    params = {"law": OptionSpec(str, "reactive", "reactive: steer by the side sensor (0.02-0.06 m); heading: hold "
+                                "the 45-degree sensor at 0.06-0.09 m, which keeps the heading along the wall",
+                                choices=("reactive", "heading"))}
+
+    def __init__(self, task: Task, rng: np.random.Generator, robot: int = 0, **params: Any) -> None:
+        super().__init__(task, rng, robot, **params)
+        if self.law not in self.params["law"].choices:
+            raise ConfigError(f"teacher wall_follower: law={self.law!r} is unknown; use reactive or heading")
 
     def advise(self, view: View) -> int | None:
         ir = view.observation["ir"]
         if self.mirror:  # swap left and right sensors
             ir = ir[[5, 4, 3, 2, 1, 0, 7, 6]]
         front_l, front_r, right45, right = ir[2:6]
-        # Fixed distances, at the IR encoder's default levels (0.02, 0.04, 0.06, 0.09 m) and
-        # inside the default band, so that the learner's condition bits can express every rule.
-        if min(front_l, front_r) < 0.04 or right45 < 0.02:
+        if self.law == "heading":
+            if min(front_l, front_r) < 0.04:
+                action = SPIN_LEFT  # a wall ahead: turn away
+            elif right45 < 0.06 or right < 0.02:
+                action = VEER_LEFT  # turned towards the wall, or too near it
+            elif right45 >= 0.09:
+                action = VEER_RIGHT  # turned away, drifting off, or an outer corner
+            else:
+                action = FORWARD
+        elif min(front_l, front_r) < 0.04 or right45 < 0.02:
             action = SPIN_LEFT  # a wall ahead, or the side wall closing in: turn away
         elif right < 0.02:
             action = VEER_LEFT
@@ -59,12 +84,27 @@ class WallFollower(_WallTeacher):
 
 
 class Overseer(_WallTeacher):
-    """Teaching based on observation: from the true pose and the wall geometry, steer along the
-    nearest wall's tangent, correcting towards the middle of the band."""
+    """Teaching based on observation: from the true pose and the wall geometry, steer along a
+    wall's tangent, correcting towards the middle of the band; spin away from a wall 7 cm ahead.
+
+    ``law=nearest`` (the default) follows the wall nearest the robot. At an inner corner that
+    is still the side wall when the spin away from the wall ahead has begun, so the two rules
+    take turns (spin left, spin right, about a hundred times an episode) until the wheels'
+    noise breaks the tie. ``law=ahead`` follows the wall nearest a point 3 cm ahead of the
+    robot, which at an inner corner is the wall ahead: the robot turns onto it once
+    (docs/wall-following.md, the teachers)."""
 
     name = "overseer"
     summary = "sees the world (pose and walls); steers along the nearest wall (teaching based on observation)"
     sees = "world"
+    params = {"law": OptionSpec(str, "nearest", "the wall to follow: nearest the robot, or nearest a point 3 cm "
+                                "ahead of it (turns once at an inner corner)", choices=("nearest", "ahead"))}
+    AHEAD = 0.03  # m: law=ahead's look-ahead (chosen on evaluation seed 9301 among 0.03-0.15)
+
+    def __init__(self, task: Task, rng: np.random.Generator, robot: int = 0, **params: Any) -> None:
+        super().__init__(task, rng, robot, **params)
+        if self.law not in self.params["law"].choices:
+            raise ConfigError(f"teacher overseer: law={self.law!r} is unknown; use nearest or ahead")
 
     def advise(self, view: View) -> int | None:
         sim = view.world.sim
@@ -73,7 +113,11 @@ class Overseer(_WallTeacher):
         ahead = [(w.distance(x + 0.07 * math.cos(yaw), y + 0.07 * math.sin(yaw))) for w in sim.walls]
         if min(ahead) < 0.02:
             return _mirror(SPIN_LEFT) if self.mirror else SPIN_LEFT
-        wall = min(sim.walls, key=lambda w: w.distance(x, y))
+        if self.law == "ahead":
+            px, py = x + self.AHEAD * math.cos(yaw), y + self.AHEAD * math.sin(yaw)
+            wall = min(sim.walls, key=lambda w: w.distance(px, py))
+        else:
+            wall = min(sim.walls, key=lambda w: w.distance(x, y))
         gap = wall.distance(x, y) - BODY_RADIUS
         if wall.radius:
             nx, ny = x - wall.x0, y - wall.y0

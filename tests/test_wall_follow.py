@@ -10,7 +10,8 @@ import pytest
 from ics_lab.populations.evaluate import compare_populations, evaluate, sample_states
 from ics_lab.runs.run import RunSpec, run
 from ics_lab.mining.agreement import agreement_matrix, greedy_action
-from ics_lab.plugins import load_task, parse_teacher
+from ics_lab.errors import ConfigError
+from ics_lab.plugins import load_task, load_teacher, parse_teacher
 from ics_lab.teacher import View
 from ics_lab.xcs import XCS, XCSConfig
 
@@ -161,7 +162,8 @@ def test_metrics_of_a_driven_episode_match_a_hand_computation():
     assert 0.0 < figures["in_band"] < 1.0 and figures["perimeter"] > 0.0 and figures["collisions"] > 0.0
 
 
-@pytest.mark.parametrize("teacher", ["wall_follower", "overseer", "noisy:0.2", "sparse:2"])
+@pytest.mark.parametrize("teacher", ["wall_follower", "overseer", "noisy:0.2", "sparse:2", "wall_follower:law=heading",
+                                     "overseer:law=ahead"])
 def test_teachers_are_deterministic_and_beat_random(teacher):
     def in_band(seed):
         task = WallFollow(np.random.default_rng(seed))
@@ -290,3 +292,29 @@ def test_sampled_states_are_bit_vectors_of_the_task():
             step += 1
     assert [s.tolist() for s in states] == replayed
     assert len({tuple(s) for s in replayed[:300]}) > 3 and replayed[:300] != replayed[300:]  # two different walks
+
+
+@pytest.mark.slow  # 10 greedy episodes of each law in each room and side
+@pytest.mark.parametrize("teacher", ["wall_follower:law=heading", "overseer:law=ahead"])
+def test_the_teachers_new_laws_keep_the_band_in_every_room_and_on_either_side(teacher):
+    """docs/wall-following.md, the teachers: on evaluation seed 4242 (the laws' settings were
+    chosen on 9301), 10 greedy episodes in each room and on each side keep the band 0.9 of the
+    time or more and touch no wall; the sensor law follows 0.95 of the square's walls."""
+    for arena in ("square", "lshape", "pillars"):
+        for side in ("right", "left"):
+            figures = evaluate(RunSpec("wall_follow", task_options={"arena": arena, "side": side}), teacher,
+                               episodes=10, seed=4242)["robot0"]
+            assert figures["in_band"] >= 0.9 and figures["collisions"] == 0, (arena, side, figures)
+            if arena == "square" and teacher.startswith("wall_follower"):
+                assert figures["perimeter"] >= 0.95, (side, figures)
+
+
+def test_a_law_the_teachers_do_not_know_is_a_clear_error():
+    task = WallFollow(np.random.default_rng(0))
+    for spec, fix in (("wall_follower:law=zigzag", "reactive, heading"), ("overseer:law=far", "nearest, ahead")):
+        with pytest.raises(ConfigError, match=f"law='{spec.split('=')[1]}' is invalid: use one of {fix}"):
+            parse_teacher(spec)
+    for name in ("wall_follower", "overseer"):  # the classes refuse it too when built directly
+        with pytest.raises(ConfigError, match="law='x' is unknown"):
+            load_teacher(name)(task, np.random.default_rng(0), law="x")
+    task.close()
