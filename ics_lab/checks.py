@@ -38,7 +38,7 @@ from dm_env import specs
 
 from ics_lab import plugins
 from ics_lab.errors import ConfigError, IcsLabError, InputError
-from ics_lab.task import Task
+from ics_lab.task import TEACHING_DEFAULTS, Task
 from ics_lab.teacher import Teacher, View
 
 PROBLEMS = 3  # problems per teacher check
@@ -294,6 +294,9 @@ def check_declared_options(task: str | type[Task]) -> None:
         if spec.default is not None:
             _require(isinstance(spec.default, spec.type), where, f"option {key}: the default is not a "
                      f"{spec.type.__name__}")
+    for key in cls.teaching_defaults:
+        _require(key in TEACHING_DEFAULTS, where, f"teaching_defaults sets {key!r}; a task sets only "
+                 f"{', '.join(TEACHING_DEFAULTS)}")
 
 
 def check_task(task: str | type[Task], options: dict[str, Any] | None = None) -> None:

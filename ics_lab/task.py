@@ -60,6 +60,9 @@ class Robot:
         return len(self.action_names)
 
 
+TEACHING_DEFAULTS = ("trigger", "teachings", "steps_per_teaching", "covering")  # what a task's teaching_defaults sets
+
+
 class Task(dm_env.Environment):
     """Base of every task; see the module docstring for the contract."""
 
@@ -68,9 +71,10 @@ class Task(dm_env.Environment):
     default_teacher: ClassVar[str] = "none"  # the scripted teacher that noisy/sparse variants wrap
     options: ClassVar[dict[str, OptionSpec]] = {}
     xcs_defaults: ClassVar[dict[str, Any]] = {}  # XCS parameters suited to the task
-    # Teaching options the task sets otherwise than the ICS components: {"trigger": name}, the
-    # trigger of a run that names none (RunSpec.trigger None; the components' own is "paper").
-    teaching_defaults: ClassVar[dict[str, Any]] = {}
+    # Teaching options the task sets otherwise than the ICS components, for a run that names
+    # none: "trigger" (the components' own is "paper"), "teachings" (50), "steps_per_teaching"
+    # (3) and "covering" ("random"); a bare `ics-lab compare TASK` then runs the task's setting.
+    teaching_defaults: ClassVar[dict[str, Any]] = {}  # keys among TEACHING_DEFAULTS
     summary_metrics: ClassVar[tuple[str, ...]] = ("steps", "system_error")  # the first is the main one
     lower_is_better: ClassVar[frozenset[str]] = frozenset({"steps", "system_error", "collisions"})
     baselines: ClassVar[tuple[str, ...]] = ()  # policies `ics-lab run` evaluates beside the learner

@@ -342,3 +342,10 @@ def test_a_broken_entry_point_is_a_clear_error(tmp_path):
     (root / "ics_demo_plugin.py").write_text(DEMO + "\n\nclass Again(Coin):\n    name = 'woods2'\n")
     twice = probe(root)["error"]
     assert "two tasks are named 'woods2'" in twice and "tasks/woods2.py" in twice and "ics-twice-demo" in twice
+
+
+def test_a_task_sets_only_the_teaching_defaults_a_run_takes(monkeypatch):
+    monkeypatch.setattr(TASKS["woods2"], "teaching_defaults", {"trigger": "any", "budget": 10})
+    with pytest.raises(checks.ConformanceError, match="teaching_defaults sets 'budget'; a task sets only trigger, "
+                                                      "teachings, steps_per_teaching, covering"):
+        checks.check_declared_options("woods2")

@@ -198,3 +198,25 @@ def test_run_folder_commands_and_replacing_a_recorded_run(tmp_path):
     listed = command("teachers")
     assert "wall_follower  sees" in listed.stdout and "(default None)" not in listed.stdout
     assert "XCS defaults (--xcs NAME=VALUE): " in command("tasks").stdout
+
+
+def test_a_task_sets_the_teaching_a_bare_run_takes_and_a_given_option_wins(monkeypatch, capsys):
+    """Task.teaching_defaults: the budget, the steps of a teaching and the covering of a run that
+    names none (run.json writes the values taken); an option given wins; without them, the
+    ICS components' own (50, 3, random)."""
+    from ics_lab.plugins import load_task
+
+    assert (RunSpec("woods2").teachings, RunSpec("woods2").steps_per_teaching, RunSpec("woods2").covering) == \
+        (50, 3, "random")
+    monkeypatch.setattr(load_task("woods2"), "teaching_defaults",
+                        {"trigger": "any", "teachings": 7, "steps_per_teaching": 2, "covering": "similar"})
+    spec = RunSpec("woods2")
+    assert (spec.teachings, spec.steps_per_teaching, spec.covering) == (7, 2, "similar")
+    assert spec.to_dict()["teachings"] == 7
+    given = RunSpec("woods2", teachings=None, steps_per_teaching=5, covering="random")  # None: no limit
+    assert (given.teachings, given.steps_per_teaching, given.covering) == (None, 5, "random")
+    shown = " ".join(command("run", "--help").stdout.split())  # the help, without argparse's line breaks
+    for flag, fallback in (("--teachings", "50"), ("--steps-per-teaching", "3"), ("--covering", "random")):
+        assert f"(default: the task's, ics-lab tasks shows it; else {fallback})" in shown, flag
+    assert "teaching defaults: --trigger any, --teachings 7, --steps-per-teaching 2, --covering similar" in \
+        command("tasks").stdout

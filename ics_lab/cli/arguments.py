@@ -73,7 +73,9 @@ def add_learning_options(p: argparse.ArgumentParser, defaults: dict[str, str] | 
     add_task_option(g, "a task option (ics-lab tasks shows them); repeatable")
     for option in TEACHING_OPTIONS.values():  # declared once, on RunSpec
         meta = option.metadata
+        fallback = option.metadata["fallback"]
         default = f" (default {defaults[option.name]})" if option.name in defaults else \
+            f" (default: the task's, ics-lab tasks shows it; else {fallback})" if fallback is not None else \
             "" if option.default is None else f" (default {option.default})"
         metavar = "{" + ",".join(meta["choices"]) + "}" if meta["choices"] else "VALUE"
         g.add_argument(meta["flag"], dest=option.name, default=None, metavar=metavar, help=meta["help"] + default)

@@ -52,13 +52,24 @@ def _budget(text: str) -> int | None:
     return None if value == -1 else value
 
 
+class _TaskDefault:
+    """A teaching option's default that the task may set (``Task.teaching_defaults``), else the
+    ICS component's own: resolved when the spec is made."""
+
+    def __repr__(self) -> str:
+        return "TASK_DEFAULT"
+
+
+TASK_DEFAULT = _TaskDefault()
+
+
 def _teaching(default: Any, grid: str, flag: str, kind: Callable[[str], Any], help: str,
-              choices: tuple = ()) -> Any:
+              choices: tuple = (), fallback: Any = None) -> Any:
     """A RunSpec field that is a teaching option: its default, grid name (``--grid NAME=...``),
     command-line flag, parser of its text and help, declared once here for every place
-    that takes it."""
+    that takes it; ``fallback``: where the default is the task's, the value without one."""
     return field(default=default, metadata={"grid": grid, "flag": flag, "kind": kind, "help": help,
-                                            "choices": choices})
+                                            "choices": choices, "fallback": fallback})
 
 
 _BUDGET, _RULES = TeachingBudget(), RuleGeneration()
@@ -87,10 +98,11 @@ class RunSpec:
                                     "no accurate rule), covering (fewer than theta_mna actions match), any, empty (no "
                                     "rule matches), paper_empty (no accurate rule matches) (default: the task's, "
                                     "ics-lab tasks shows it; paper unless the task says otherwise)", tuple(TRIGGERS))
-    teachings: int | None = _teaching(_BUDGET.teachings, "teaching.budget", "--teachings", _budget,
-                                      "teaching budget of each robot: a number of teachings >= 0, or -1 for no limit")
-    steps_per_teaching: int = _teaching(_BUDGET.steps_per_teaching, "teaching.steps", "--steps-per-teaching", int,
-                                        "steps of one teaching")
+    teachings: int | None = _teaching(TASK_DEFAULT, "teaching.budget", "--teachings", _budget,
+                                      "teaching budget of each robot: a number of teachings >= 0, or -1 for no limit",
+                                      fallback=_BUDGET.teachings)
+    steps_per_teaching: int = _teaching(TASK_DEFAULT, "teaching.steps", "--steps-per-teaching", int,
+                                        "steps of one teaching", fallback=_BUDGET.steps_per_teaching)
     taught_condition: str = _teaching(_RULES.condition, "teaching.condition", "--taught-condition", str,
                                       "taught rules fully specific, or generalised with P_hash",
                                       CONDITIONS)
@@ -102,8 +114,8 @@ class RunSpec:
                                            "initial error of taught rules (default: epsilon_I)")
     taught_fitness: float | None = _teaching(_RULES.fitness, "teaching.fitness", "--taught-fitness", float,
                                              "initial fitness of taught rules (default: F_I)")
-    covering: str = _teaching(RandomCovering.name, "covering", "--covering", str, "autonomous covering: Wilson's random, "
-                              "or from the most similar rule", tuple(COVERINGS))
+    covering: str = _teaching(TASK_DEFAULT, "covering", "--covering", str, "autonomous covering: Wilson's random, "
+                              "or from the most similar rule", tuple(COVERINGS), fallback=RandomCovering.name)
     # Recycling: the learners start from the rules of a rule table or a population, mapped by name.
     init_rules: str | None = _teaching(None, "init.rules", "--init-rules", _rules_file,
                                        "start every learner from the rules of FILE (a rule table of ics-lab rules "
@@ -128,6 +140,10 @@ class RunSpec:
         self.teacher = "+".join(teacher_parts(self.teacher))
         if self.trigger is None:
             self.trigger = default_trigger(self.task)
+        for name in ("teachings", "steps_per_teaching", "covering"):
+            if getattr(self, name) is TASK_DEFAULT:
+                setattr(self, name, _task_teaching_defaults(self.task).get(
+                    name, RunSpec.__dataclass_fields__[name].metadata["fallback"]))
 
     @property
     def run_id(self) -> str:
@@ -157,6 +173,14 @@ class RunSpec:
             value, choices = getattr(self, option.name), option.metadata["choices"]
             if choices and value not in choices:
                 raise UnknownNameError(f"{option.metadata['flag']} {value!r}: {did_you_mean(str(value), list(choices))}")
+
+
+def _task_teaching_defaults(task: str) -> dict[str, Any]:
+    """The task's ``teaching_defaults`` ({} for a task that does not load: building the run says why)."""
+    try:
+        return load_task(task).teaching_defaults
+    except IcsLabError:
+        return {}
 
 
 def default_trigger(task: str) -> str:
