@@ -16,7 +16,9 @@ robots are counted.
 - Termination: none; an episode is cut after ``episode_steps`` control steps
   (discount 1 at the cut).
 - Metrics per episode: ``in_band`` (fraction of steps in the band), ``along_wall``
-  (metres driven while in the band), ``collisions`` (touches of a wall), and
+  (metres driven while in the band), ``progress`` (metres made along the nearest wall while
+  in the band, the wall kept on the chosen side: a step at a slant to the wall makes less
+  than it drives), ``collisions`` (touches of a wall), and
   ``perimeter`` (share of the walls' length the robot followed within 10 cm),
   ``robot_contacts`` (touches of another robot; 0 with one robot). Every figure is
   per robot.
@@ -172,6 +174,7 @@ class WallFollow(Task):
         self.steps = 0
         self._in_band = [0] * n
         self._along = [0.0] * n
+        self._progress = [0.0] * n
         self._collisions = [0] * n
         self._touching = [False] * n
         self._contacts = [0] * n
@@ -232,6 +235,7 @@ class WallFollow(Task):
             if in_band:
                 self._in_band[i] += 1
                 self._along[i] += forward
+                self._progress[i] += self._along_the_wall(i, x - before[i][0], y - before[i][1])
                 self._visited[i] |= np.hypot(self._cx - x, self._cy - y) < self._reach
             touching = sim.wall_distance(i) < TOUCH
             self._collisions[i] += touching and not self._touching[i]
@@ -242,6 +246,14 @@ class WallFollow(Task):
                 self._contacts[i] += contact and not self._in_contact[i]
                 self._in_contact[i] = contact
         return observations, rewards, LIMIT if self.steps >= self.max_steps else None
+
+    def _along_the_wall(self, robot: int, dx: float, dy: float) -> float:
+        """A step's displacement along the nearest wall, in the direction that keeps it on the
+        chosen side: the full step when driving parallel to the wall, less at a slant."""
+        x, y, _ = self.sim.pose(robot)
+        nx, ny = self.sim.nearest_wall(robot).normal(x, y)
+        sign = 1.0 if self.side == "left" else -1.0  # the way along the wall: the away normal turned by 90 degrees
+        return dx * -sign * ny + dy * sign * nx
 
     def reward_scale(self, gamma: float) -> float:
         """The in-band reward paid at every step from here on, discounted: 100 / (1 - gamma)
@@ -275,6 +287,7 @@ class WallFollow(Task):
     def problem_metrics(self, robot: int = 0) -> dict[str, float]:
         n = max(self.steps, 1)
         return {"in_band": self._in_band[robot] / n, "along_wall": float(self._along[robot]),
+                "progress": float(self._progress[robot]),
                 "collisions": float(self._collisions[robot]), "perimeter": float(self._visited[robot].mean()),
                 "robot_contacts": float(self._contacts[robot])}
 

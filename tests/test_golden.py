@@ -65,6 +65,7 @@ TAKEN_RUNS = {
                                 task_options={"episode_steps": 60, "side": "left"}),
 }
 NEW_COLUMNS = {"robot", "robot_teacher", "robot_contacts"}  # the multi-robot loop's: not in the data
+MEASURED_LATER = {"progress"}  # wall_follow's metrics added after the data was taken (measures: no run moves)
 # ... and of wall_follow: evaluations of the policies (episodes, seed) and of a taught population,
 # and sampled sensor states (the Woods2 evaluations and agreement: test_evaluations_... below)
 ROBOT = RunSpec("wall_follow", task_options={"episode_steps": 60})
@@ -128,7 +129,7 @@ def _take_run(name: str) -> dict:
     spec = TAKEN_RUNS[name]
     result = run(spec)
     return {"spec": spec.to_dict(),
-            "columns": {k: v for k, v in result.columns.items() if k not in NEW_COLUMNS},
+            "columns": {k: v for k, v in result.columns.items() if k not in NEW_COLUMNS | MEASURED_LATER},
             "population": _population(result.xcs)}
 
 
@@ -201,7 +202,8 @@ def check_run(name: str):
     # every column of the table is compared, but for those the multi-robot loop added, which a
     # single robot fills trivially
     new = set(result.columns) - set(entry["columns"])
-    assert new == (NEW_COLUMNS if entry["spec"]["task"] == "wall_follow" else NEW_COLUMNS - {"robot_contacts"}), new
+    assert new == (NEW_COLUMNS | MEASURED_LATER if entry["spec"]["task"] == "wall_follow"
+                   else NEW_COLUMNS - {"robot_contacts"}), new
     assert result.columns["robot_teacher"] == [entry["spec"]["teacher"]] * len(result.columns["robot"])
     assert set(result.columns.get("robot_contacts", [0.0])) == {0.0}
     return result

@@ -65,7 +65,8 @@ def test_reward_and_metrics_follow_the_band():
 # x = +-0.5 and y = +-0.5, 2 cm thick, so the room's inside is |x|, |y| < 0.49; the robot's body
 # has a radius of 0.035 m. The task's definitions (tasks/wall_follow.py): a step is in the band
 # when the side IR range after it lies in [0.015, 0.06] and the robot moved forward more than
-# 4 mm; along_wall adds up those steps' forward travel; perimeter is the share of 5 cm cells
+# 4 mm; along_wall adds up those steps' forward travel, progress their travel along the nearest
+# wall (the wall on the right); perimeter is the share of 5 cm cells
 # of the walls (on their centre lines) that the robot's centre came within 10 cm (plus half a
 # wall thickness) of at an in-band step; a collision is a step at which the body comes within
 # 3 mm of a wall after a step at which it was not.
@@ -81,19 +82,22 @@ def _square_gap(x: float, y: float) -> float:
 def _metrics_by_hand(path: list[tuple[tuple[float, float, float], tuple[float, float, float], float]],
                      band=(0.015, 0.06)) -> dict[str, float]:
     """The episode's metrics from (pose before, pose after, side IR range after) of each step."""
-    in_band, along, collisions, touching = 0, 0.0, 0, False
+    in_band, along, progress, collisions, touching = 0, 0.0, 0.0, 0, False
     visited = set()
     for (x0, y0, _), (x, y, yaw), side in path:
         forward = (x - x0) * math.cos(yaw) + (y - y0) * math.sin(yaw)
         if band[0] <= side <= band[1] and forward > 0.004:
             in_band += 1
             along += forward
+            # the nearest wall's normal into the room; the way along it with the wall on the right
+            nx, ny = (-math.copysign(1.0, x), 0.0) if abs(x) > abs(y) else (0.0, -math.copysign(1.0, y))
+            progress += (x - x0) * ny - (y - y0) * nx
             visited |= {cell for cell in SQUARE_CELLS if math.hypot(cell[0] - x, cell[1] - y) < 0.11}
         touch = _square_gap(x, y) < 0.003
         collisions += touch and not touching
         touching = touch
-    return {"in_band": in_band / len(path), "along_wall": along, "collisions": float(collisions),
-            "perimeter": len(visited) / len(SQUARE_CELLS), "robot_contacts": 0.0}
+    return {"in_band": in_band / len(path), "along_wall": along, "progress": progress,
+            "collisions": float(collisions), "perimeter": len(visited) / len(SQUARE_CELLS), "robot_contacts": 0.0}
 
 
 def _drive(task, actions, path, rewards):
@@ -125,6 +129,7 @@ def test_metrics_of_a_constructed_episode_by_hand():
     # spin-up): from x = 0 to x = along_wall
     x_end = path[19][1][0]
     assert figures["along_wall"] == pytest.approx(x_end, abs=1e-9) and x_end == pytest.approx(20 * 0.0123, rel=0.03)
+    assert figures["progress"] == pytest.approx(figures["along_wall"], abs=1e-12)  # parallel to the wall
     # the south wall's cells whose centre lies within sqrt(0.11^2 - 0.08^2) = 0.0755 m of x in
     # [0.011, x_end]: -0.025, 0.025, ..., 0.275: 7 of the 80 cells
     assert figures["perimeter"] == 7 / 80
@@ -136,6 +141,21 @@ def test_metrics_of_a_constructed_episode_by_hand():
     figures = task.problem_metrics()
     assert figures["collisions"] == 2.0 and figures["in_band"] == 20 / 50
     assert figures == pytest.approx(_metrics_by_hand(path), rel=1e-12, abs=1e-12)
+
+
+def test_progress_is_the_travel_along_the_wall_less_at_a_slant():
+    """Driving straight at 0.3 rad off the south wall's direction (away from it, still in the
+    band for some steps): progress is cos(0.3) of the distance driven in the band."""
+    task = WallFollow(np.random.default_rng(0), noise=0.0)
+    task.reset()
+    task.sim.reset([(0.0, -0.42, 0.3)])
+    path: list = []
+    _drive(task, [0] * 6, path, [])
+    figures = task.problem_metrics()
+    assert figures["in_band"] > 0 and figures == pytest.approx(_metrics_by_hand(path), rel=1e-12, abs=1e-12)
+    assert figures["progress"] < figures["along_wall"]
+    assert figures["progress"] == pytest.approx(math.cos(0.3) * figures["along_wall"], rel=0.01)  # the body turns
+    # a little as it starts from rest, so the heading is not exactly 0.3
 
 
 def test_metrics_of_a_driven_episode_match_a_hand_computation():

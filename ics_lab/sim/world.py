@@ -74,6 +74,17 @@ class Wall:
     def length(self) -> float:
         return 2 * math.pi * self.radius if self.radius else math.hypot(self.x1 - self.x0, self.y1 - self.y0)
 
+    def normal(self, x: float, y: float) -> tuple[float, float]:
+        """The unit vector from this wall's nearest point to (x, y): away from the wall ((0, 0) on it)."""
+        if self.radius:
+            nx, ny = x - self.x0, y - self.y0
+        else:
+            dx, dy = self.x1 - self.x0, self.y1 - self.y0
+            t = max(0.0, min(1.0, ((x - self.x0) * dx + (y - self.y0) * dy) / (dx * dx + dy * dy)))
+            nx, ny = x - self.x0 - t * dx, y - self.y0 - t * dy
+        norm = math.hypot(nx, ny)
+        return (nx / norm, ny / norm) if norm > 0.0 else (0.0, 0.0)
+
 
 def _load(path: Path, what: str) -> mjcf.RootElement:
     try:
@@ -296,6 +307,11 @@ class World:
             directions = self.data.site_xmat[sites][:, 2::3]
         starts = self.data.site_xpos[sites] + IR_SITE_INSET * directions
         return starts, directions, self.ir(robot) if ranges is None else ranges
+
+    def nearest_wall(self, robot: int = 0) -> Wall:
+        """The wall whose surface is nearest the robot's centre."""
+        x, y, _ = self.pose(robot)
+        return min(self.walls, key=lambda w: w.distance(x, y))
 
     def wall_distance(self, robot: int = 0) -> float:
         """The true distance from the robot's body to the nearest wall surface."""
