@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
+from ics_lab.errors import ConfigError
 from ics_lab.options import OptionSpec
 
 if TYPE_CHECKING:  # the ICS uses teachers without importing the task contract
@@ -79,7 +80,11 @@ class Teacher(abc.ABC):
         self.robot = robot
         self.spec = ""  # the text this teacher was made from, set by the registry
         for key, spec in self.params.items():
-            setattr(self, key, params.get(key, spec.default))
+            value = params.get(key, spec.default)
+            if spec.choices and value not in spec.choices:  # a spec's text is checked when parsed; this, when built
+                raise ConfigError(f"teacher {self.name}: {key}={value!r} is unknown; use "
+                                  f"{' or '.join(map(str, spec.choices))}")
+            setattr(self, key, value)
 
     @property
     def n_actions(self) -> int:

@@ -53,11 +53,6 @@ class WallFollower(_WallTeacher):
                                 "the 45-degree sensor at 0.06-0.09 m, which keeps the heading along the wall",
                                 choices=("reactive", "heading"))}
 
-    def __init__(self, task: Task, rng: np.random.Generator, robot: int = 0, **params: Any) -> None:
-        super().__init__(task, rng, robot, **params)
-        if self.law not in self.params["law"].choices:
-            raise ConfigError(f"teacher wall_follower: law={self.law!r} is unknown; use reactive or heading")
-
     def advise(self, view: View) -> int | None:
         ir = view.observation["ir"]
         if self.mirror:  # swap left and right sensors
@@ -100,11 +95,6 @@ class Overseer(_WallTeacher):
     params = {"law": OptionSpec(str, "nearest", "the wall to follow: nearest the robot, or nearest a point 3 cm "
                                 "ahead of it (turns once at an inner corner)", choices=("nearest", "ahead"))}
     AHEAD = 0.03  # m: law=ahead's look-ahead (chosen on evaluation seed 9301 among 0.03-0.15)
-
-    def __init__(self, task: Task, rng: np.random.Generator, robot: int = 0, **params: Any) -> None:
-        super().__init__(task, rng, robot, **params)
-        if self.law not in self.params["law"].choices:
-            raise ConfigError(f"teacher overseer: law={self.law!r} is unknown; use nearest or ahead")
 
     def advise(self, view: View) -> int | None:
         sim = view.world.sim

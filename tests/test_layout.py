@@ -16,7 +16,7 @@ GROUND = {"errors", "files", "options", "provenance", "assets", "__version__"}
 ALLOWED = {
     "errors": set(), "files": {"errors"}, "options": {"errors"}, "provenance": {"__version__"},
     "assets": {"errors", "models"},
-    "task": {"errors", "options"}, "teacher": {"options", "task"},
+    "task": {"errors", "options"}, "teacher": {"errors", "options", "task"},
     "plugins": {"errors", "options", "task", "teacher"},
     "checks": {"errors", "plugins", "task", "teacher"},
     "xcs": {"errors", "files"},
