@@ -11,8 +11,12 @@ robots are counted.
 - Observation per robot: ``bits`` (the encoder's: IR levels, optionally camera
   thirds), ``ir`` (the 8 ranges in metres) and, with the ir+camera encoder, ``camera``
   (its image).
-- Reward (per robot): 100 at a step that ends with the side IR range inside the band and the
-  robot moving forward (faster than 4 cm/s), else 0.
+- Reward (per robot), with ``reward=progress`` (the default): at a step that ends with the side IR
+  range inside the band and the robot moving forward (faster than 4 cm/s), 100 times the step's
+  progress along the wall (the ``progress`` metric below) over the distance a full-speed step
+  drives (12.3 mm), at most 100; else 0. Driving straight along the wall earns about 100 a
+  step, a veer about 67, a zigzag less. ``reward=band`` pays 100 at every such step, however
+  the robot moves (the task's reward before progress was measured).
 - Termination: none; an episode is cut after ``episode_steps`` control steps
   (discount 1 at the cut).
 - Metrics per episode: ``in_band`` (fraction of steps in the band), ``along_wall``
@@ -34,7 +38,7 @@ from dm_env import specs
 
 from ics_lab.errors import ConfigError
 from ics_lab.options import OptionSpec
-from ics_lab.sim.world import BODY_RADIUS, IR_NAMES, IR_RANGE, World
+from ics_lab.sim.world import BODY_RADIUS, IR_NAMES, IR_RANGE, WHEEL_RADIUS, World
 from ics_lab.sensing import make_encoder
 from ics_lab.task import LIMIT, Robot, Task
 
@@ -47,6 +51,8 @@ ACTIONS = {  # name: (left, right) wheel speed
     "spin_right": (0.5 * SPEED, -0.5 * SPEED),
 }
 IN_BAND_REWARD = 100.0
+FULL_STEP = SPEED * WHEEL_RADIUS * 0.1  # m: a full-speed forward step at 10 Hz (12.3 mm)
+REWARDS = ("progress", "band")
 CAMERA_DEFAULT = (64, 48)  # the camera option's default; with the ir encoder, the recorder's view
 CELL = 0.05  # m, perimeter bins
 TOUCH = 0.003  # m: a body this near a wall or another robot touches it
@@ -79,11 +85,17 @@ class WallFollow(Task):
         "noise": OptionSpec(float, 0.05, "wheel speed noise, as a fraction of the command"),
         "robots": OptionSpec(int, 1, "robots in the arena, each with its own learner and teacher "
                              "(at most the arena's start poses)"),
+        "reward": OptionSpec(str, "progress", "progress: pay for distance made along the wall in the band; band: "
+                             "100 at every step in the band moving forward", choices=REWARDS),
     }
-    xcs_defaults = {"N": 2000, "beta": 0.2, "gamma": 0.7, "theta_GA": 25, "epsilon_0": 3.0, "chi": 0.8,
+    xcs_defaults = {"N": 2000, "beta": 0.2, "gamma": 0.9, "theta_GA": 25, "epsilon_0": 3.0, "chi": 0.8,
                     "mu": 0.04, "P_hash": 0.33, "p_explr": 0.3, "doActionSetSubsumption": False,
                     "tie_tolerance": 0.0}  # exact ties: this task's figures were measured so (XCSConfig)
-    summary_metrics = ("in_band", "perimeter", "collisions", "system_error")
+    # The teaching of the robot study (docs/wall-following.md): 200 teachings of up to 10 steps
+    # (about 2000 of a 150-episode run's 45000 explore steps), new rules covered from the most
+    # similar rule, at the paper's trigger.
+    teaching_defaults = {"trigger": "paper", "teachings": 200, "steps_per_teaching": 10, "covering": "similar"}
+    summary_metrics = ("progress", "in_band", "perimeter", "collisions", "system_error")
     baselines = ("random", "wall_follower")
     conformance_options = ({"episode_steps": 30}, {"episode_steps": 30, "robots": 2},
                            {"episode_steps": 20, "encoder": "ir+camera"})
@@ -96,9 +108,12 @@ class WallFollow(Task):
     def __init__(self, rng: np.random.Generator, arena: str = "square", side: str = "right",
                  band: str = "0.015,0.06", encoder: str = "ir", thresholds: str = "0.02,0.04,0.06,0.09",
                  episode_steps: int = 300, camera: str = "64x48", noise: float = 0.05,
-                 ir_sensors: str = "left,left45,front_left,front_right,right45,right", robots: int = 1) -> None:
+                 ir_sensors: str = "left,left45,front_left,front_right,right45,right", robots: int = 1,
+                 reward: str = "progress") -> None:
         if side not in ("right", "left"):
             raise ConfigError(f"side={side!r} is invalid: use right or left")
+        if reward not in REWARDS:
+            raise ConfigError(f"reward={reward!r} is invalid: use {' or '.join(REWARDS)}")
         values = _floats(band, "band")
         if len(values) != 2 or not 0.0 <= values[0] < values[1] < IR_RANGE:
             raise ConfigError(f"band={band!r} is invalid: give low,high with 0 <= low < high < {IR_RANGE} "
@@ -132,6 +147,7 @@ class WallFollow(Task):
         self.band = (low, high)
         self.max_steps = int(episode_steps)
         self.noise = float(noise)
+        self.pay_progress = reward == "progress"
         _check_robots(robots)
         self.sim = World(arena, n_robots=robots, camera=size)
         if self.sim.has_ball:  # a loose ball and goal openings: not a room to follow walls in
@@ -231,12 +247,16 @@ class WallFollow(Task):
             forward = (x - before[i][0]) * math.cos(yaw) + (y - before[i][1]) * math.sin(yaw)
             side = self._ir[i][self._side_ir]
             in_band = low <= side <= high and forward > 0.004  # 4 cm/s at 10 Hz
-            rewards.append(IN_BAND_REWARD if in_band else 0.0)
             if in_band:
+                made = self._along_the_wall(i, x - before[i][0], y - before[i][1])
                 self._in_band[i] += 1
                 self._along[i] += forward
-                self._progress[i] += self._along_the_wall(i, x - before[i][0], y - before[i][1])
+                self._progress[i] += made
                 self._visited[i] |= np.hypot(self._cx - x, self._cy - y) < self._reach
+                rewards.append(min(IN_BAND_REWARD, max(0.0, IN_BAND_REWARD * made / FULL_STEP))
+                               if self.pay_progress else IN_BAND_REWARD)
+            else:
+                rewards.append(0.0)
             touching = sim.wall_distance(i) < TOUCH
             self._collisions[i] += touching and not self._touching[i]
             self._touching[i] = touching
@@ -256,8 +276,7 @@ class WallFollow(Task):
         return dx * -sign * ny + dy * sign * nx
 
     def reward_scale(self, gamma: float) -> float:
-        """The in-band reward paid at every step from here on, discounted: 100 / (1 - gamma)
-        (333.3 at the default gamma 0.7)."""
+        """The most reward paid at every step from here on, discounted: 100 / (1 - gamma)."""
         return IN_BAND_REWARD / (1 - gamma)
 
     def world(self, robot: int = 0) -> WallFollow:

@@ -38,20 +38,22 @@ class WallFollower(_WallTeacher):
     mirrored for the left), at the IR encoder's default levels (0.02, 0.04, 0.06, 0.09 m), so
     that the learner's condition bits can express every rule.
 
-    ``law=reactive`` (the default) steers by the side sensor alone: it veers towards the wall
-    when the side sensor reads 0.06 or more and away below 0.02. Turned towards the wall, that
-    sensor's ray meets it at a slant and reads longer, so the robot veers on until the front
-    sensors call for a spin: it swings about +-30 degrees around the wall's direction.
-    ``law=heading`` holds the 45-degree sensor between its 0.06 and 0.09 levels instead: that
-    sensor reads shorter as the robot turns towards the wall, so the law holds the heading
-    along the wall as well as the distance (docs/wall-following.md, the teachers)."""
+    ``law=heading`` (the default) holds the 45-degree sensor between its 0.06 and 0.09 levels:
+    that sensor reads shorter as the robot turns towards the wall, so the law holds the heading
+    along the wall as well as the distance. ``law=reactive`` (the default until the robot study
+    chose the heading law) steers by the side sensor alone: it veers towards the wall when the
+    side sensor reads 0.06 or more and away below 0.02. Turned towards the wall, that sensor's
+    ray meets it at a slant and reads longer, so the robot veers on until the front sensors
+    call for a spin: it swings about +-30 degrees around the wall's direction
+    (docs/wall-following.md, the teachers)."""
 
     name = "wall_follower"
     summary = "sees the IR ranges only; a reactive wall follower (teaching based on sensor information)"
     sees = "sensors"
-    params = {"law": OptionSpec(str, "reactive", "reactive: steer by the side sensor (0.02-0.06 m); heading: hold "
-                                "the 45-degree sensor at 0.06-0.09 m, which keeps the heading along the wall",
-                                choices=("reactive", "heading"))}
+    params = {"law": OptionSpec(str, "heading", "heading: hold the 45-degree sensor at 0.06-0.09 m, which keeps "
+                                "the heading along the wall; reactive: steer by the side sensor (0.02-0.06 m), "
+                                "the old law, which swings about the wall's direction",
+                                choices=("heading", "reactive"))}
 
     def advise(self, view: View) -> int | None:
         ir = view.observation["ir"]
@@ -82,18 +84,19 @@ class Overseer(_WallTeacher):
     """Teaching based on observation: from the true pose and the wall geometry, steer along a
     wall's tangent, correcting towards the middle of the band; spin away from a wall 7 cm ahead.
 
-    ``law=nearest`` (the default) follows the wall nearest the robot. At an inner corner that
-    is still the side wall when the spin away from the wall ahead has begun, so the two rules
-    take turns (spin left, spin right, about a hundred times an episode) until the wheels'
-    noise breaks the tie. ``law=ahead`` follows the wall nearest a point 3 cm ahead of the
-    robot, which at an inner corner is the wall ahead: the robot turns onto it once
-    (docs/wall-following.md, the teachers)."""
+    ``law=ahead`` (the default) follows the wall nearest a point 3 cm ahead of the robot, which
+    at an inner corner is the wall ahead: the robot turns onto it once. ``law=nearest`` (the
+    default until the robot study chose the look-ahead) follows the wall nearest the robot. At
+    an inner corner that is still the side wall when the spin away from the wall ahead has
+    begun, so the two rules take turns (spin left, spin right, about a hundred times an
+    episode) until the wheels' noise breaks the tie (docs/wall-following.md, the teachers)."""
 
     name = "overseer"
     summary = "sees the world (pose and walls); steers along the nearest wall (teaching based on observation)"
     sees = "world"
-    params = {"law": OptionSpec(str, "nearest", "the wall to follow: nearest the robot, or nearest a point 3 cm "
-                                "ahead of it (turns once at an inner corner)", choices=("nearest", "ahead"))}
+    params = {"law": OptionSpec(str, "ahead", "the wall to follow: nearest a point 3 cm ahead of the robot (turns "
+                                "once at an inner corner), or nearest the robot (the old law, which swings between "
+                                "the spins at an inner corner)", choices=("ahead", "nearest"))}
     AHEAD = 0.03  # m: law=ahead's look-ahead (chosen on evaluation seed 9301 among 0.03-0.15)
 
     def advise(self, view: View) -> int | None:

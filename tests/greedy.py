@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from ics_lab.plugins import load_task
+from ics_lab.ics.covering import COVERINGS
 from ics_lab.xcs import XCS
+from ics_lab.xcs.storage import read_header
 
 WallFollow = load_task("wall_follow")
 
@@ -15,10 +17,11 @@ def greedy_episodes(options: dict, populations: list, episodes: int, seed: int =
     learners' own API: greedy episodes (act without learning, pay, end the problem) from the seed's
     task and policy streams, as evaluate documents (the same start poses and noise for a seed).
     Per robot: the means of the episode's steps and task metrics, and ``paid``, the mean number of
-    steps paid the in-band reward."""
+    steps paid the in-band reward (100 with the option reward=band)."""
     task_rng, policy_rng = np.random.default_rng(seed).spawn(2)
     task = WallFollow(task_rng, **options)
-    learners = [XCS.load(path) for path in populations]
+    learners = [XCS.load(path, coverer=COVERINGS[read_header(path).get("coverer", "random")]())
+                for path in populations]
     for xcs in learners:
         xcs.rng = policy_rng
     rows = []

@@ -19,7 +19,7 @@ from ics_lab.sim.world import SimulationError
 
 ROOT = Path(__file__).resolve().parents[1]
 WOODS2 = RunSpec("woods2", "oracle", seed=0, problems=4)
-ROBOT = RunSpec("wall_follow", "wall_follower", seed=0, problems=1, teachings=3, steps_per_teaching=5,
+ROBOT = RunSpec("wall_follow", "wall_follower", seed=5, problems=1, teachings=3, steps_per_teaching=5,
                 task_options={"episode_steps": 40})
 PER_PROBLEM = ("steps", "reward", "system_error", "macro_size", "micro_size", "teachings")
 # the IR sensors of models/diffdrive/diffdrive.xml in IR_NAMES order: place (x, y) on the robot, direction (x, y)
@@ -228,8 +228,8 @@ def test_robot_recording_has_rays_camera_and_blueprint(robot_recording):
     pressed = 0
     for origin, vector, hit in zip(origins, rays, hits):
         short = [(o, v) for o, v in zip(origin, vector) if np.linalg.norm(v) < 0.1 - 1e-6]
-        assert len(hit) == len(short) and np.allclose(hit, np.reshape([np.add(o, v) for o, v in short], (-1, 3)),
-                                                      atol=1e-6)
+        ends = np.reshape([np.add(o, v) for o, v in short], (-1, 3))
+        assert len(hit) == len(short) and np.allclose(np.reshape(hit, (-1, 3)), ends, atol=1e-6)
         for (x, y, _), (o, v) in zip(hit, short):
             if max(abs(o[0]), abs(o[1])) > 0.49:
                 pressed += 1

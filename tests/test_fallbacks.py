@@ -25,12 +25,13 @@ def _scales(spec: RunSpec) -> tuple[float | None, float]:
 
 
 def test_wall_follow_reward_scale_follows_gamma():
-    """A reward of 100 at every step is worth 100 / (1 - gamma): 333.3 at the default 0.7,
-    1000 at 0.9 (the old code kept 333.3 whatever gamma)."""
+    """A reward of 100 at every step is worth 100 / (1 - gamma): 1000 at the default 0.9,
+    333.3 at 0.7 (the default before the robot study; the code before that kept 333.3 whatever
+    gamma)."""
     default = _scales(RunSpec("wall_follow", task_options={"episode_steps": 5}))
-    assert default == (100.0 / (1 - 0.7), 100.0 / (1 - 0.7))  # the old numbers, bit for bit
-    taught, scale = _scales(RunSpec("wall_follow", xcs={"gamma": 0.9}, task_options={"episode_steps": 5}))
-    assert taught == pytest.approx(1000.0) and scale == pytest.approx(1000.0)
+    assert default == (100.0 / (1 - 0.9), 100.0 / (1 - 0.9))
+    taught, scale = _scales(RunSpec("wall_follow", xcs={"gamma": 0.7}, task_options={"episode_steps": 5}))
+    assert (taught, scale) == (100.0 / (1 - 0.7), 100.0 / (1 - 0.7))
     # an explicit --taught-prediction still wins; the system error keeps the task's scale
     taught, scale = _scales(RunSpec("wall_follow", xcs={"gamma": 0.9}, taught_prediction=50.0,
                                     task_options={"episode_steps": 5}))

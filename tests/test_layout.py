@@ -28,7 +28,8 @@ ALLOWED = {
     "store": GROUND | {"xcs", "ics", "mining", "plugins"},
     "analysis": GROUND,
     "runs": GROUND | {"task", "teacher", "plugins", "xcs", "ics", "mining", "display", "store"},
-    "populations": GROUND | {"task", "plugins", "xcs", "ics", "mining", "runs", "store"},
+    # populations: teacher for the View that the controllers of its greedy episodes are shown
+    "populations": GROUND | {"task", "teacher", "plugins", "xcs", "ics", "mining", "runs", "store"},
     "sweeps": GROUND | {"plugins", "runs", "analysis", "store", "display"},
     "tasks": GROUND | {"task", "sim", "sensing"},
     "teachers": GROUND | {"teacher", "task", "plugins", "sim", "sensing", "store", "tasks"},

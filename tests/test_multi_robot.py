@@ -131,10 +131,11 @@ def test_a_two_robot_run_has_rows_populations_and_metadata_per_robot(tmp_path):
     assert again == result.columns  # same seed, same numbers
     other = run(RunSpec(**{**SPEC.__dict__, "seed": 2})).columns
     assert other["in_band"] != result.columns["in_band"]
-    figures = evaluate(RunSpec("wall_follow", task_options=TWO), str(tmp_path), episodes=2)
+    judged = {**TWO, "reward": "band"}  # paid 100 at every in-band step: in_band counts them
+    figures = evaluate(RunSpec("wall_follow", task_options=judged), str(tmp_path), episodes=2)
     assert list(figures) == ["robot0", "robot1"]
     # each robot follows its own population, in one arena with the other
-    expected = greedy_episodes(TWO, [tmp_path / "population-robot0.npz", tmp_path / "population-robot1.npz"], 2)
+    expected = greedy_episodes(judged, [tmp_path / "population-robot0.npz", tmp_path / "population-robot1.npz"], 2)
     for name, mine in zip(("robot0", "robot1"), expected):
         assert figures[name] == {k: v for k, v in mine.items() if k != "paid"}, name
         assert figures[name]["steps"] == 40.0 and figures[name]["in_band"] == pytest.approx(mine["paid"] / 40, rel=1e-12)

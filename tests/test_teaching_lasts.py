@@ -316,7 +316,8 @@ def test_other_tasks_keep_the_papers_trigger():
     assert RunSpec("soccer").trigger == "paper"
     assert RunSpec("wall_follow", trigger="any").trigger == "any"
     assert Task.teaching_defaults == {}
-    assert load_task("wall_follow").teaching_defaults == {} and load_task("soccer").teaching_defaults == {}
+    assert load_task("wall_follow").teaching_defaults["trigger"] == "paper"  # the robot study's, at the paper's trigger
+    assert load_task("soccer").teaching_defaults == {}
 
 
 def test_an_unknown_task_takes_the_papers_trigger_and_building_the_run_says_why():
@@ -348,8 +349,9 @@ def test_ics_lab_tasks_prints_a_tasks_teaching_defaults(capsys):
         elif sections:
             sections[list(sections)[-1]].append(line.strip())
     assert "teaching defaults: --trigger any" in sections["woods2"]
-    for name in ("wall_follow", "soccer"):
-        assert not any(line.startswith("teaching defaults") for line in sections[name]), name
+    assert "teaching defaults: --trigger paper, --teachings 200, --steps-per-teaching 10, --covering similar" in \
+        sections["wall_follow"]
+    assert not any(line.startswith("teaching defaults") for line in sections["soccer"])
 
 
 # ---------------------------------------------------------------------------

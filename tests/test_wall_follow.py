@@ -51,14 +51,22 @@ def test_reward_and_metrics_follow_the_band():
     task.reset()
     task.sim.reset([(0.0, -0.42, 0.0)])  # the wall 0.034 m away on the right: inside the band
     ts = task.step((0,))  # forward
-    assert ts.reward.tolist() == [100.0]
     metrics = task.problem_metrics()
+    assert ts.reward.tolist() == [pytest.approx(100 * metrics["progress"] / 0.0123, rel=1e-12)]  # reward=progress
     assert metrics["in_band"] == 1.0 and metrics["collisions"] == 0.0
     x, y, yaw = task.pose(0)  # from (0, -0.42) facing +x: the forward travel of the step
     assert metrics["along_wall"] == pytest.approx(x * math.cos(yaw) + (y + 0.42) * math.sin(yaw), abs=1e-12)
     assert metrics["along_wall"] == pytest.approx(0.0106, abs=0.002)  # a first step from rest (~0.0106 m)
     task.sim.reset([(0.0, 0.0, 0.0)])  # the middle of the room: no wall in range
     assert task.step((0,)).reward.tolist() == [0.0]
+    band = WallFollow(np.random.default_rng(0), reward="band")  # 100 at every in-band step, as before
+    band.reset()
+    band.sim.reset([(0.0, -0.42, 0.0)])
+    assert band.step((0,)).reward.tolist() == [100.0]
+    band.sim.reset([(0.0, 0.0, 0.0)])
+    assert band.step((0,)).reward.tolist() == [0.0]
+    with pytest.raises(ConfigError, match="reward='distance' is invalid: use progress or band"):
+        WallFollow(np.random.default_rng(0), reward="distance")
 
 
 # The square arena by hand (models/arenas/square.xml): four walls 1 m long on the centre lines
@@ -80,19 +88,26 @@ def _square_gap(x: float, y: float) -> float:
 
 
 def _metrics_by_hand(path: list[tuple[tuple[float, float, float], tuple[float, float, float], float]],
-                     band=(0.015, 0.06)) -> dict[str, float]:
-    """The episode's metrics from (pose before, pose after, side IR range after) of each step."""
+                     band=(0.015, 0.06), rewards: list | None = None) -> dict[str, float]:
+    """The episode's metrics from (pose before, pose after, side IR range after) of each step;
+    ``rewards`` gets each step's reward (reward=progress: 100 x the step's progress over the
+    12.3 mm a full-speed step drives, 6 rad/s x 20.5 mm x 0.1 s, at most 100, in the band)."""
     in_band, along, progress, collisions, touching = 0, 0.0, 0.0, 0, False
     visited = set()
     for (x0, y0, _), (x, y, yaw), side in path:
         forward = (x - x0) * math.cos(yaw) + (y - y0) * math.sin(yaw)
+        reward = 0.0
         if band[0] <= side <= band[1] and forward > 0.004:
             in_band += 1
             along += forward
             # the nearest wall's normal into the room; the way along it with the wall on the right
             nx, ny = (-math.copysign(1.0, x), 0.0) if abs(x) > abs(y) else (0.0, -math.copysign(1.0, y))
-            progress += (x - x0) * ny - (y - y0) * nx
+            made = (x - x0) * ny - (y - y0) * nx
+            progress += made
+            reward = min(100.0, max(0.0, 100.0 * made / (6.0 * 0.0205 * 0.1)))
             visited |= {cell for cell in SQUARE_CELLS if math.hypot(cell[0] - x, cell[1] - y) < 0.11}
+        if rewards is not None:
+            rewards.append(reward)
         touch = _square_gap(x, y) < 0.003
         collisions += touch and not touching
         touching = touch
@@ -121,9 +136,12 @@ def test_metrics_of_a_constructed_episode_by_hand():
     path: list = []
     rewards: list = []
     _drive(task, [0] * 20 + [3] * 5, path, rewards)
-    assert rewards == [100.0] * 20 + [0.0] * 5
+    paid: list = []
     figures = task.problem_metrics()
-    assert figures == pytest.approx(_metrics_by_hand(path), rel=1e-12, abs=1e-12)
+    assert figures == pytest.approx(_metrics_by_hand(path, rewards=paid), rel=1e-12, abs=1e-12)
+    assert rewards == pytest.approx(paid, rel=1e-12, abs=1e-12)
+    # straight along the wall: 98.7 a step (the wheels slip 1.3%), less in the first from rest
+    assert rewards[1:20] == pytest.approx([98.7] * 19, abs=0.05) and 0 < rewards[0] < 98 and rewards[20:] == [0.0] * 5
     assert figures["in_band"] == 20 / 25 and figures["collisions"] == 0.0
     # straight along y = -0.42 at 6 rad/s x 20.5 mm = 0.123 m/s (after a first step of
     # spin-up): from x = 0 to x = along_wall
@@ -163,7 +181,8 @@ def test_metrics_of_a_driven_episode_match_a_hand_computation():
     walls and runs into them): every metric recomputed from the poses and IR ranges step by
     step, by the definitions above."""
     task = WallFollow(np.random.default_rng(9), episode_steps=200)
-    advisor = parse_teacher("wall_follower").build(task, np.random.default_rng(9))
+    advisor = parse_teacher("wall_follower:law=reactive").build(task, np.random.default_rng(9))  # the old law
+    # swings into the walls now and then: the episode meets touches
     rng = np.random.default_rng(10)
     ts = task.reset()
     path, rewards = [], []
@@ -175,15 +194,16 @@ def test_metrics_of_a_driven_episode_match_a_hand_computation():
         ts = _drive(task, [action], path, rewards)
     figures = task.problem_metrics()
     assert len(path) == 200
-    expected = _metrics_by_hand(path)
+    paid: list = []
+    expected = _metrics_by_hand(path, rewards=paid)
     assert figures == pytest.approx(expected, rel=1e-12, abs=1e-12)
-    assert figures["in_band"] == rewards.count(100.0) / 200  # paid exactly at the in-band steps
+    assert rewards == pytest.approx(paid, rel=1e-12, abs=1e-12)
     # the check met steps in and out of the band, and touches of a wall (2 with these seeds)
     assert 0.0 < figures["in_band"] < 1.0 and figures["perimeter"] > 0.0 and figures["collisions"] > 0.0
 
 
-@pytest.mark.parametrize("teacher", ["wall_follower", "overseer", "noisy:0.2", "sparse:2", "wall_follower:law=heading",
-                                     "overseer:law=ahead"])
+@pytest.mark.parametrize("teacher", ["wall_follower", "overseer", "noisy:0.2", "sparse:2", "wall_follower:law=reactive",
+                                     "overseer:law=nearest"])
 def test_teachers_are_deterministic_and_beat_random(teacher):
     def in_band(seed):
         task = WallFollow(np.random.default_rng(seed))
@@ -219,8 +239,9 @@ def test_wall_follow_run_is_deterministic(tmp_path):
     assert a["in_band"] == b["in_band"] and a["teachings"] == b["teachings"]
     assert a["teachings"][-1] == 20
     population = tmp_path / "a" / "population.npz"
-    figures = evaluate(RunSpec("wall_follow", task_options={"arena": "lshape"}), str(population), episodes=2)["robot0"]
-    (expected,) = greedy_episodes({"arena": "lshape"}, [population], episodes=2)
+    judged = {"arena": "lshape", "reward": "band"}  # paid 100 at every in-band step: in_band counts them
+    figures = evaluate(RunSpec("wall_follow", task_options=judged), str(population), episodes=2)["robot0"]
+    (expected,) = greedy_episodes(judged, [population], episodes=2)
     assert figures == {k: v for k, v in expected.items() if k != "paid"}
     assert figures["steps"] == 300.0 and figures["in_band"] == pytest.approx(expected["paid"] / 300, rel=1e-12)
 
@@ -315,10 +336,10 @@ def test_sampled_states_are_bit_vectors_of_the_task():
 
 
 @pytest.mark.slow  # 10 greedy episodes of each law in each room and side
-@pytest.mark.parametrize("teacher", ["wall_follower:law=heading", "overseer:law=ahead"])
-def test_the_teachers_new_laws_keep_the_band_in_every_room_and_on_either_side(teacher):
-    """docs/wall-following.md, the teachers: on evaluation seed 4242 (the laws' settings were
-    chosen on 9301), 10 greedy episodes in each room and on each side keep the band 0.9 of the
+@pytest.mark.parametrize("teacher", ["wall_follower", "overseer"])
+def test_the_teachers_laws_keep_the_band_in_every_room_and_on_either_side(teacher):
+    """docs/wall-following.md, the teachers: the default laws (heading and ahead), on evaluation
+    seed 4242 (the laws' settings were chosen on 9301), 10 greedy episodes in each room and on each side keep the band 0.9 of the
     time or more and touch no wall; the sensor law follows 0.95 of the square's walls."""
     for arena in ("square", "lshape", "pillars"):
         for side in ("right", "left"):
@@ -331,7 +352,7 @@ def test_the_teachers_new_laws_keep_the_band_in_every_room_and_on_either_side(te
 
 def test_a_law_the_teachers_do_not_know_is_a_clear_error():
     task = WallFollow(np.random.default_rng(0))
-    for spec, fix in (("wall_follower:law=zigzag", "reactive, heading"), ("overseer:law=far", "nearest, ahead")):
+    for spec, fix in (("wall_follower:law=zigzag", "heading, reactive"), ("overseer:law=far", "ahead, nearest")):
         with pytest.raises(ConfigError, match=f"law='{spec.split('=')[1]}' is invalid: use one of {fix}"):
             parse_teacher(spec)
     for name in ("wall_follower", "overseer"):  # the classes refuse it too when built directly

@@ -619,6 +619,40 @@ def test_crossover_children_average_their_parents():
         assert pop.fitness[k] == pytest.approx(0.034)
 
 
+def test_condensation_copies_the_parents_after_condense_after_steps():
+    """XCSConfig.condense_after: from the learning step after it on, the GA's children are its
+    parents unchanged (no crossover, no mutation, though chi = mu = 1), so each joins its
+    parent (numerosity + 1) and no new rule is made; until then the same GA makes new rules."""
+    def run(condense_after: int) -> tuple[XCS, int, int]:
+        xcs = make(n_bits=4, n_actions=1, seed=3, theta_GA=0.0, chi=1.0, mu=1.0, N=100,
+                   doGASubsumption=False, condense_after=condense_after)
+        p1 = add(xcs, "0###", prediction=10.0, error=0.0, fitness=0.4, experience=10)
+        p2 = add(xcs, "#1##", prediction=30.0, error=20.0, fitness=0.2, experience=10)
+        xcs._select_parents = lambda niche: (p1, p2)
+        xcs.act(bits("0110"))
+        xcs.reward(10.0, True)
+        return xcs, p1, p2
+
+    xcs, p1, p2 = run(condense_after=0)  # never condenses: crossover and mutation make new rules
+    assert xcs.pop.macro_size > 2 and xcs.pop.numerosity[[p1, p2]].tolist() == [1, 1]
+    xcs, p1, p2 = run(condense_after=5)  # the first step (time 1) is before condensing
+    assert xcs.pop.macro_size > 2
+    xcs = make(n_bits=4, n_actions=1, seed=3, theta_GA=0.0, chi=1.0, mu=1.0, N=100, doGASubsumption=False,
+               condense_after=1)
+    p1 = add(xcs, "0###", prediction=10.0, error=0.0, fitness=0.4, experience=10)
+    p2 = add(xcs, "#1##", prediction=30.0, error=20.0, fitness=0.2, experience=10)
+    xcs._select_parents = lambda niche: (p1, p2)
+    for _ in range(3):  # learning steps at times 1, 2 (condensing from here) and 3
+        xcs.act(bits("0110"))
+        xcs.reward(10.0, True)
+    made = [s for s in xcs.pop.slots() if s not in (p1, p2)]
+    kids = int(xcs.pop.numerosity[made].sum())
+    assert kids == 2  # the first step's two children: new rules
+    assert xcs.pop.numerosity[[p1, p2]].tolist() == [3, 3]  # then each step's copies join their parents
+    with pytest.raises(ConfigError, match="condense_after"):
+        XCSConfig(condense_after=-1)
+
+
 def test_ga_in_the_match_set_niche():
     xcs = make(n_bits=4, n_actions=2, theta_GA=0.0, chi=0.0, mu=0.0, ga_niche="match")
     a0 = add(xcs, "0###", 0, prediction=100.0, fitness=0.5)

@@ -81,6 +81,13 @@ def add_learning_options(p: argparse.ArgumentParser, defaults: dict[str, str] | 
         g.add_argument(meta["flag"], dest=option.name, default=None, metavar=metavar, help=meta["help"] + default)
 
 
+def add_snapshots(p: argparse.ArgumentParser, whose: str) -> None:
+    """--snapshots K: the populations saved every K problems (run and compare)."""
+    p.add_argument("--snapshots", type=int, default=0, metavar="K",
+                   help=f"save each robot's population every K problems into {whose}snapshots/PROBLEM/ (default 0: "
+                   "none); ics-lab evaluate --policy takes such a folder, so a collapse of the greedy policy shows")
+
+
 def teaching_options(args: argparse.Namespace) -> dict:
     """The teaching options given on the command line, parsed as RunSpec declares them (the
     ones not given keep RunSpec's defaults)."""
@@ -95,7 +102,7 @@ def spec_of(args: argparse.Namespace, task: str, teacher: str = "none", seed: in
 
     return RunSpec(task=task, teacher=teacher, seed=seed, problems=problems,
                    task_options=task_options(task, args.option), xcs=xcs_overrides(args.xcs),
-                   **teaching_options(args))
+                   snapshots=getattr(args, "snapshots", 0), **teaching_options(args))
 
 
 def task_spec(args: argparse.Namespace, task: str) -> RunSpec:

@@ -6,7 +6,7 @@ import argparse
 import math
 
 from ics_lab.cli.arguments import add_task_option, task_spec
-from ics_lab.cli.report import basic_rules_text, compactions_text, evaluation_text, rules_text, table
+from ics_lab.cli.report import basic_rules_text, compactions_text, evaluation_text, rules_text, snapshots_text, table
 from ics_lab.errors import ConfigError
 
 
@@ -26,20 +26,61 @@ def add_evaluate(sub: argparse._SubParsersAction) -> None:
                         "task of several robots (--option robots=N) every robot follows the policy, a run folder "
                         "gives each robot its own population, and each robot's metrics are printed.")
     ev.add_argument("task", metavar="TASK")
-    ev.add_argument("--policy", action="append", required=True,
-                    help="random, a teacher spec, or a population (.npz or run folder); repeatable")
+    ev.add_argument("--policy", action="extend", nargs="+", required=True, metavar="POLICY",
+                    help="random, a teacher spec, or a population (.npz, a run folder, or a snapshot folder of "
+                    "one: RUN/snapshots/*); several after one --policy, and repeatable")
     ev.add_argument("--episodes", type=int, default=5, help="episodes per policy (default 5)")
     ev.add_argument("--seed", type=int, default=2024, help="seed of the start poses and noise (default 2024)")
     add_task_option(ev, "a task option; repeatable")
     ev.set_defaults(func=cmd_evaluate)
 
 
+def cmd_snapshots(args: argparse.Namespace) -> int:
+    from ics_lab.plugins import load_task
+    from ics_lab.populations.evaluate import evaluate_snapshots
+    from ics_lab.runs.run import task_options
+
+    task = load_task(args.task)
+    metric = args.metric or task.summary_metrics[0]
+    found = evaluate_snapshots(args.task, args.runs, task_options(args.task, args.option), args.reference,
+                               args.episodes, args.seed)
+    known = found.reference_figures
+    if metric not in known:
+        raise ConfigError(f"--metric {metric!r}: task {args.task!r} measures {', '.join(known)}")
+    print(snapshots_text(found, metric, args.start), end="")
+    return 0
+
+
+def add_snapshots(sub: argparse._SubParsersAction) -> None:
+    """ics-lab snapshots"""
+    sn = sub.add_parser("snapshots", help="greedy episodes of the population snapshots of runs (a learning curve "
+                        "that shows a collapse)",
+                        description="Evaluate every population snapshot (RUN/snapshots/K/, saved by run or compare "
+                        "--snapshots K) of each RUN in the same greedy episodes, in the task options the run was "
+                        "run with (--option overrides them: learned in one room, judged in another), beside a "
+                        "reference policy; print the metric per snapshot and run, and each run's last and lowest "
+                        "snapshot as a share of the reference's.")
+    sn.add_argument("task", metavar="TASK")
+    sn.add_argument("runs", nargs="+", metavar="RUN", help="run folders with snapshots (a sweep's: DIR/runs/*)")
+    sn.add_argument("--episodes", type=int, default=10, help="greedy episodes per snapshot (default 10)")
+    sn.add_argument("--seed", type=int, default=2024, help="seed of the start poses and noise (default 2024)")
+    sn.add_argument("--reference", default=None, metavar="POLICY",
+                    help="the policy the snapshots are judged against (default: the task's scripted teacher)")
+    sn.add_argument("--metric", default=None, help="the metric shown (default: the task's main one)")
+    sn.add_argument("--from", dest="start", type=int, default=0, metavar="K",
+                    help="the lowest snapshot is looked for from problem K on (default 0: all)")
+    add_task_option(sn, "a task option, over the runs' own; repeatable")
+    sn.set_defaults(func=cmd_snapshots)
+
+
 def cmd_agree(args: argparse.Namespace) -> int:
     from ics_lab.populations.evaluate import compare_populations
 
     n_states, matrix = compare_populations(task_spec(args, args.task), args.populations, episodes=args.episodes,
-                                           robot=args.robot)
-    print(f"agreement of greedy actions on {n_states} sampled sensor states")
+                                           robot=args.robot, states=args.states)
+    what = "sensor states met in the populations' own greedy episodes" if args.states == "learned" else \
+        "sampled sensor states"
+    print(f"agreement of greedy actions on {n_states} {what}")
     rows = [[f"#{i + 1} {path}"] + [f"{v:.2f}" for v in row] for i, (path, row) in enumerate(zip(args.populations, matrix))]
     print(table(rows, [""] + [f"#{i + 1}" for i in range(len(args.populations))]))
     return 0
@@ -50,11 +91,16 @@ def add_agree(sub: argparse._SubParsersAction) -> None:
     ag = sub.add_parser("agree", help="agreement of learned populations on sampled sensor states",
                         description="Per pair of populations, the probability that their greedy steps take the "
                         "same action, averaged over sampled sensor states (states met by the task's scripted teacher "
-                        "and by random actions). Ties between best actions are broken at random, as the learner "
-                        "does, so a population with ties agrees with itself below 1 (the diagonal).")
+                        "and by random actions, or with --states learned by the populations themselves). Ties "
+                        "between best actions are broken at random, as the learner does, so a population with "
+                        "ties agrees with itself below 1 (the diagonal).")
     ag.add_argument("task", metavar="TASK")
     ag.add_argument("populations", nargs="+", metavar="POPULATION", help="population.npz files or run folders")
-    ag.add_argument("--episodes", type=int, default=4, help="episodes of sampling (default 4)")
+    ag.add_argument("--episodes", type=int, default=4, help="episodes of sampling (default 4; with --states "
+                    "learned, per population)")
+    ag.add_argument("--states", choices=("teacher", "learned"), default="teacher",
+                    help="teacher (default): states met by the task's scripted teacher and by random actions; "
+                    "learned: states met by each population's own greedy episodes, pooled")
     add_task_option(ag, "a task option; repeatable")
     ag.add_argument("--robot", default=None, metavar="NAME",
                     help="in a task of several robots, the robot whose populations and states are compared "

@@ -11,6 +11,7 @@ if TYPE_CHECKING:
     from ics_lab.sweeps.compare import Comparison
     from ics_lab.mining.basic import BasicRule
     from ics_lab.mining.rules import RuleTable
+    from ics_lab.populations.evaluate import SnapshotEvaluation
     from ics_lab.populations.rules import CompactionReport
     from ics_lab.runs.driver import Pacer
     from ics_lab.sweeps.paper import Reproduction
@@ -34,6 +35,38 @@ def evaluation_text(results: dict[str, dict[str, dict[str, float]]], episodes: i
     head = f"{title} ({episodes} episodes each)\n" if title else ""
     return head + table([[label] + [f"{figures[k]:.3f}" for k in names] for label, figures in rows.items()],
                         ["policy", *names]) + "\n"
+
+
+def snapshots_text(found: SnapshotEvaluation, metric: str, start: int = 0) -> str:
+    """Greedy evaluations of runs' snapshots (``evaluate_snapshots``): ``metric`` of each
+    snapshot, a line per problem K and a column per run, with the mean over the runs; then,
+    per run, as a share of the reference policy's: the last snapshot, and the lowest from
+    problem ``start`` on (a collapse shows there)."""
+    from pathlib import Path
+
+    curves = found.curves
+    names = [Path(c.run).name or c.run for c in curves]
+    names = names if len(set(names)) == len(names) else [c.run for c in curves]
+    problems = sorted({k for c in curves for k in c.problems})
+    values = [{k: f[metric] for k, f in zip(c.problems, c.figures)} for c in curves]
+    rows = []
+    for k in problems:
+        got = [v.get(k) for v in values]
+        present = [g for g in got if g is not None]
+        rows.append([str(k)] + ["" if g is None else f"{g:.3f}" for g in got] +
+                    [f"{sum(present) / len(present):.3f}" if present else ""])
+    reference = found.reference_figures[metric]
+    options = ", ".join(f"{k}={v}" for k, v in sorted(found.task_options.items())) or "the task's defaults"
+    head = (f"{metric} of greedy episodes of each snapshot ({found.episodes} episodes at seed {found.seed}; "
+            f"{options}); {found.reference}: {reference:.3f}\n")
+    lines = [head + table(rows, ["problem", *names, "mean"])]
+    if reference:
+        share = [[name, f"{v[max(v)] / reference:.3f} (k={max(v)})"] +
+                 [(lambda low: f"{v[low] / reference:.3f} (k={low})")(min((k for k in v if k >= start), key=v.get))
+                  if any(k >= start for k in v) else "-"] for name, v in zip(names, values)]
+        lines.append(f"as a share of {found.reference}'s {metric}:\n" +
+                     table(share, ["run", "last snapshot", f"lowest from k={start}"]))
+    return "\n\n".join(lines) + "\n"
 
 
 INTERVAL_NAMES = {"t": "Student-t", "bootstrap": "bootstrap"}

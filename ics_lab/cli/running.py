@@ -6,8 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ics_lab.cli.arguments import (add_learning_options, image_interval, interval, live_target, realtime_factor, spec_of,
-                                  task_spec)
+from ics_lab.cli.arguments import (add_learning_options, add_snapshots, image_interval, interval, live_target,
+                                  realtime_factor, spec_of, task_spec)
 from ics_lab.cli.report import evaluation_text, final_text, pacer_text, summary_text
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL
 
@@ -90,6 +90,7 @@ def add_run(sub: argparse._SubParsersAction) -> None:
                    help="pace the run to the wall clock: FACTOR simulated seconds per second (default 1: real "
                    "time; 0.5 slower, 4 faster); prints how far the loop lagged behind (after TASK, or "
                    "--realtime=FACTOR)")
+    add_snapshots(r, "--out's ")
     add_learning_options(r)
     r.set_defaults(func=cmd_run)
 

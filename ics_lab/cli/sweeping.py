@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from ics_lab.cli.report import compare_text, reproduce_text
-from ics_lab.cli.arguments import add_learning_options, image_interval, interval, seed_range, spec_of
+from ics_lab.cli.arguments import add_learning_options, add_snapshots, image_interval, interval, seed_range, spec_of
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL
 from ics_lab.errors import ConfigError
 
@@ -89,6 +89,7 @@ def add_compare(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--out", required=True, metavar="DIR", help="output folder (the same folder resumes a sweep)")
     c.add_argument("--force", action="store_true", help="replace another sweep's results in --out")
     c.add_argument("--quiet", action="store_true", help="no progress line")
+    add_snapshots(c, "each run's folder's ")
     add_learning_options(c)
     c.set_defaults(func=cmd_compare)
 

@@ -2,17 +2,22 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from ics_lab.errors import ConfigError
+from ics_lab.errors import ConfigError, FileFormatError
 from ics_lab.mining.agreement import agreement_matrix
 from ics_lab.plugins import load_task
 from ics_lab.populations.policies import PolicySource, RuleSet, SavedPopulation, read_policy
-from ics_lab.runs.driver import Driver
+from ics_lab.runs.driver import Controller, Driver
 from ics_lab.runs.run import RunSpec
+from ics_lab.store.folders import SNAPSHOTS
+from ics_lab.store.populations import run_json
 from ics_lab.task import Task
+from ics_lab.teacher import View
 from ics_lab.xcs import XCS
 
 
@@ -87,12 +92,56 @@ def sample_states(spec: RunSpec, episodes: int = 4, seed: int = 12345, robot: in
     return controllers[robot].seen
 
 
-def compare_populations(spec: RunSpec, paths: list[str], episodes: int = 4, robot: str | None = None
-                        ) -> tuple[int, np.ndarray]:
+class _Watched:
+    """A controller that keeps the condition bits it is shown (``seen``) and is otherwise the
+    controller it wraps (the driver asks for its teacher, its learner, its steps)."""
+
+    def __init__(self, controller: Controller) -> None:
+        self.controller = controller
+        self.seen: list[np.ndarray] = []
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.controller, name)
+
+    def step(self, view: View) -> int:
+        self.seen.append(np.array(view.bits))
+        return self.controller.step(view)
+
+
+def states_met(spec: RunSpec, policy: PolicySource | str, episodes: int = 4, seed: int = 12345,
+               robot: int = 0) -> list[np.ndarray]:
+    """Sensor states met by robot ``robot`` in greedy episodes of ``policy`` (every robot
+    follows it, as in ``evaluate``): for a learned population, the states it leads itself into."""
+    _check_seed_and_episodes(seed, episodes)
+    source = read_policy(policy)
+    task_rng, policy_rng = np.random.default_rng(seed).spawn(2)
+    task = load_task(spec.task)(task_rng, **spec.task_options)
+    try:
+        controllers = [_Watched(c) for c in source.controllers(task, policy_rng)]
+        with Driver(task, controllers) as driver:
+            for _ in range(episodes):
+                driver.run_problem(explore=False)
+    finally:
+        task.close()
+    return controllers[robot].seen
+
+
+STATES = ("teacher", "learned")  # where compare_populations takes its states from
+
+
+def compare_populations(spec: RunSpec, paths: list[str], episodes: int = 4, robot: str | None = None,
+                        states: str = "teacher") -> tuple[int, np.ndarray]:
     """The number of sampled states and the pairwise agreement matrix of the populations
     (of robot ``robot`` where the task has several; paths may be run folders): per state, the
     probability that two populations take the same greedy action, ties broken at random as
-    the learner (and so ``evaluate``) breaks them (``ics_lab.mining.agreement``)."""
+    the learner (and so ``evaluate``) breaks them (``ics_lab.mining.agreement``).
+
+    ``states``: ``teacher``, the states of the task's scripted teacher and of random actions
+    (``sample_states``); ``learned``, the states every compared population meets in its own
+    greedy episodes (``states_met``, ``episodes`` each), pooled: the seed's test that the
+    programs a robot acquired are the same, on the states the learned robots live in."""
+    if states not in STATES:
+        raise ConfigError(f"--states {states!r}: use {' or '.join(STATES)}")
     if len(paths) < 2:
         raise ConfigError("agree needs two or more populations to compare")
     task = load_task(spec.task)(np.random.default_rng(0), **spec.task_options)
@@ -102,5 +151,76 @@ def compare_populations(spec: RunSpec, paths: list[str], episodes: int = 4, robo
         raise ConfigError(f"--robot {robot!r}: task {spec.task!r} has {', '.join(names)}")
     index = names.index(robot) if robot is not None else 0
     learners = [population_for(task, path, index) for path in paths]
-    states = sample_states(spec, episodes=episodes, robot=index)
-    return len(states), agreement_matrix(learners, states)
+    if states == "learned":
+        sampled = [s for path in paths for s in states_met(spec, str(path), episodes=episodes, robot=index)]
+    else:
+        sampled = sample_states(spec, episodes=episodes, robot=index)
+    return len(sampled), agreement_matrix(learners, sampled)
+
+
+@dataclass(frozen=True)
+class SnapshotCurve:
+    """Greedy evaluations of one run's population snapshots (``RunSpec.snapshots``)."""
+
+    run: str  # the run folder as given
+    problems: tuple[int, ...]  # the problem after which each snapshot was taken
+    figures: tuple[dict[str, float], ...]  # robot 0's mean metrics, per snapshot
+
+
+@dataclass(frozen=True)
+class SnapshotEvaluation:
+    curves: tuple[SnapshotCurve, ...]
+    reference: str  # the policy the figures are judged against
+    reference_figures: dict[str, float]
+    task_options: dict[str, Any]
+    episodes: int
+    seed: int
+
+
+def run_snapshots(folder: str | Path) -> list[tuple[int, Path]]:
+    """A run folder's snapshots (``snapshots/K/``) as (K, folder), in problem order."""
+    path = Path(folder)
+    root = path / SNAPSHOTS
+    found = sorted((int(p.name), p) for p in root.iterdir() if p.is_dir() and p.name.isdigit()) \
+        if root.is_dir() else []
+    if not found:
+        raise FileFormatError(f"{folder}: no population snapshots (no {SNAPSHOTS}/K/ folder); run it with "
+                              "--snapshots K to save the populations every K problems")
+    return found
+
+
+def _run_options(folder: str | Path, task: str) -> dict[str, Any]:
+    """The task options a run folder's run.json says it was run with (its task must be ``task``)."""
+    meta = run_json(Path(folder))
+    if meta is None:
+        raise FileFormatError(f"{folder}: no run.json; give a run folder written by ics-lab run or compare")
+    held = meta.get("spec", {}).get("task")
+    if held != task:
+        raise ConfigError(f"{folder}: a run of task {held!r}, not {task!r}")
+    return dict(meta.get("spec", {}).get("task_options", {}))
+
+
+def evaluate_snapshots(task: str, runs: list[str], options: dict[str, Any], reference: str | None = None,
+                       episodes: int = 10, seed: int = 2024) -> SnapshotEvaluation:
+    """Greedy episodes of every snapshot of each run (the same episodes for every snapshot, run
+    and the ``reference`` policy, by default the task's scripted teacher), in the task options
+    each run was run with, overridden by ``options`` (a run learned in one room judged in
+    another: ``{"arena": "lshape"}``). The runs must then share their options."""
+    _check_seed_and_episodes(seed, episodes)
+    if not runs:
+        raise ConfigError("give one or more run folders with snapshots")
+    chosen = [{**_run_options(run, task), **options} for run in runs]
+    if any(c != chosen[0] for c in chosen[1:]):
+        other = next(k for k, c in enumerate(chosen) if c != chosen[0])
+        raise ConfigError(f"{runs[0]} and {runs[other]} were run with other task options ({chosen[0]} and "
+                          f"{chosen[other]}): judge runs of one setting together, or set the options that differ "
+                          "with --option")
+    spec = RunSpec(task, task_options=chosen[0])
+    reference = reference or load_task(task).default_teacher
+    curves = []
+    for run in runs:
+        found = run_snapshots(run)
+        curves.append(SnapshotCurve(run, tuple(k for k, _ in found), tuple(
+            next(iter(evaluate(spec, SavedPopulation(str(path)), episodes, seed).values())) for _, path in found)))
+    figures = next(iter(evaluate(spec, reference, episodes, seed).values()))
+    return SnapshotEvaluation(tuple(curves), reference, figures, chosen[0], episodes, seed)

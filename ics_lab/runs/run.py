@@ -31,7 +31,8 @@ from ics_lab.runs.driver import Driver, Pacer
 from ics_lab.mining.recycling import recycle
 from ics_lab.store.populations import load_rules, population_files
 from ics_lab.store.results import write_table
-from ics_lab.store.folders import SESSION_FILE, claim_run_folder, clear_run_folder
+from ics_lab.store.folders import SESSION_FILE, SNAPSHOTS, claim_run_folder, clear_run_folder, clear_snapshots, \
+    snapshot_name
 from ics_lab.files import FolderLock, sync_file, sync_folder, write_text_atomic
 from ics_lab.provenance import provenance
 from ics_lab.ics.covering import COVERINGS
@@ -124,13 +125,16 @@ class RunSpec:
     init_parameters: str = _teaching("keep", "init.parameters", "--init-parameters", str,
                                      "with --init-rules: keep the rules' prediction, error, fitness and experience, "
                                      "or reset them to the learner's initial values", INIT_PARAMETERS)
+    # Every this many problems, each robot's population is saved into the run folder's
+    # snapshots/K/ (0: never), so that greedy evaluations of them show how learning went.
+    snapshots: int = 0
     label: str = ""  # a sweep's setting (e.g. "xcs.N=400"), so that run ids stay unique
 
     def to_dict(self) -> dict[str, Any]:
-        """The spec as data (run.json, sweep.json): every field, but the recycling ones where
-        they are at their defaults, so that a run without initial rules is written as before."""
+        """The spec as data (run.json, sweep.json): every field, but the recycling ones and the
+        snapshots where they are at their defaults, so that a run without them is written as before."""
         data = asdict(self)
-        for name in ("init_rules", "init_parameters"):
+        for name in ("init_rules", "init_parameters", "snapshots"):
             if data[name] == RunSpec.__dataclass_fields__[name].default:
                 del data[name]
         return data
@@ -154,6 +158,9 @@ class RunSpec:
             raise ConfigError(f"--seed {self.seed!r} is invalid: use an integer >= 0")
         if not isinstance(self.problems, int) or self.problems < 1:
             raise ConfigError(f"--problems {self.problems!r} is invalid: use an integer >= 1")
+        if not isinstance(self.snapshots, int) or isinstance(self.snapshots, bool) or self.snapshots < 0:
+            raise ConfigError(f"--snapshots {self.snapshots!r} is invalid: use an integer K >= 1 (the populations "
+                              "saved every K problems), or 0 for none")
         # The ranges are the ICS components' own checks, each given one value, so that its error
         # is the option's and names its flag.
         checks = {"teachings": TeachingBudget, "steps_per_teaching": TeachingBudget,
@@ -446,9 +453,9 @@ def append_rows(columns: dict[str, list], metric_names: list[str], spec: RunSpec
 
 
 def _protocol(spec: RunSpec, task: Task, sessions: list[Session], teachers: list[str], driver: Driver,
-              progress: Callable[[int], None] | None) -> dict[str, list]:
+              progress: Callable[[int], None] | None, out: Path | None = None) -> dict[str, list]:
     """The explore/exploit problem pairs of a run: the tidy table's columns, one row per
-    problem per robot."""
+    problem per robot; with ``spec.snapshots``, the populations saved into ``out``/snapshots/."""
     columns = table_columns(task.robots)
     metric_names: list[str] = []
     recorder = driver.recorder
@@ -465,9 +472,20 @@ def _protocol(spec: RunSpec, task: Task, sessions: list[Session], teachers: list
                                            "system_error": stats.system_error, "macro_size": pop.macro_size,
                                            "micro_size": pop.micro_size, "teachings": session.teachings, **found}
                 recorder.end_problem(problem, mode, figures)
+        if spec.snapshots and problem % spec.snapshots == 0 and out is not None:
+            save_snapshot(out, problem, spec.problems, task, sessions)
         if progress is not None:
             progress(problem)
     return columns
+
+
+def save_snapshot(out: Path, problem: int, problems: int, task: Task, sessions: Sequence[Session]) -> None:
+    """Each robot's population as it is after ``problem``, into ``out``/snapshots/K/ under the
+    run's population names (a folder that ``ics-lab evaluate --policy`` reads as a population)."""
+    folder = out / SNAPSHOTS / snapshot_name(problem, problems)
+    folder.mkdir(parents=True, exist_ok=True)
+    for session, name in zip(sessions, population_files([r.name for r in task.robots])):
+        session.xcs.save(folder / name)
 
 
 def make_recorder(out: Path | None, record: bool, live: str | None, image_interval: int) -> Recorder:
@@ -496,6 +514,8 @@ def run(spec: RunSpec, out: str | Path | None = None, progress: Callable[[int], 
     (``realtime`` simulated seconds per second). ``durable`` fsyncs the files (a sweep's
     workers compute in a scratch folder and leave that to the sweep, which writes them).
     """
+    if spec.snapshots and out is None:
+        raise ConfigError("--snapshots needs --out: the snapshots are written into the run's folder")
     task, sessions, teachers = build(spec)
     pacer = Pacer(realtime) if realtime is not None else None
     if live is not None:  # a viewer that does not listen, or a port that is taken, costs nothing
@@ -521,6 +541,9 @@ def run(spec: RunSpec, out: str | Path | None = None, progress: Callable[[int], 
         failed = False
         return result
     finally:
+        if failed and out is not None and spec.snapshots:  # a failed run's snapshots would pass for a finished one's
+            with contextlib.suppress(OSError):
+                clear_snapshots(Path(out))
         if lock is not None:
             lock.release()  # removes the lock file
         if failed and created:
@@ -538,7 +561,7 @@ def _run(spec: RunSpec, task: Task, sessions: list[Session], teachers: list[str]
     try:
         with Driver(task, sessions, recorder, pacer) as driver:
             recorder.begin_run(task, RunDescription(spec.task, spec.teacher, spec.seed, spec.problems))
-            columns = _protocol(spec, task, sessions, teachers, driver, progress)
+            columns = _protocol(spec, task, sessions, teachers, driver, progress, None if out is None else Path(out))
         seconds = time.perf_counter() - start
         recorder.close()
     except BaseException as exc:  # a failed or interrupted run keeps its recording, ending with the reason
@@ -563,7 +586,7 @@ def save_run(result: RunResult, out: Path, task: Task, teachers: list[str], dura
     files = population_files(result.robots)
     # a run this one replaces: its run files go (the recording and a person's session file are
     # this run's own when written: a replaced run's went when the folder was claimed)
-    clear_run_folder(out, keep=("run.rrd", SESSION_FILE, *files))
+    clear_run_folder(out, keep=("run.rrd", SESSION_FILE, *files, *([SNAPSHOTS] if result.spec.snapshots else [])))
     out.mkdir(parents=True, exist_ok=True)
     write_table(result.columns, out / "results", durable=durable)
     for learner, name in zip(result.learners, files):

@@ -5,7 +5,9 @@ A **run folder** (``ics-lab run --out DIR``, and each ``runs/NAME`` of a sweep) 
 ``results.parquet``/``.csv``, ``population.npz`` (``population-ROBOT.npz`` per robot in a
 run of several), ``run.rrd`` when recorded, ``error.txt`` for a failed run of a sweep,
 ``teaching.jsonl`` when a person taught the run (``ics-lab teach``; while it runs, and
-after a kill, ``.teaching.jsonl.partial``), and ``run.json``, written last: its presence
+after a kill, ``.teaching.jsonl.partial``), ``snapshots/K/`` (the populations after
+problem K, with ``--snapshots``; written while the run goes on, removed if it fails), and
+``run.json``, written last: its presence
 marks a finished run, and it says what the run was computed with (``computed_with``:
 version and code fingerprint, see ``ics_lab.provenance``).
 
@@ -28,6 +30,7 @@ The rules:
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
 from pathlib import Path
@@ -45,6 +48,7 @@ SESSION_FILES = (SESSION_FILE, SESSION_PARTIAL)  # a person's teaching session (
 RUN_FILES = ("results.parquet", "results.csv", "run.rrd", "error.txt", *SESSION_FILES, "run.json")  # and population*.npz
 SWEEP_FILES = ("results.parquet", "results.csv", "summary.parquet", "summary.csv", "tests.parquet", "tests.csv",
                "curves.png", "effort.png", "steps.png", "system_error.png")  # the last two: reproduce's
+SNAPSHOTS = "snapshots"  # the folder of a run's population snapshots: snapshots/K/population*.npz
 MARKERS = ("results.parquet", "run.json")  # files that show a folder holds a run's results
 SCRATCH = ".scratch"  # local workers compute their runs here; cleared when a sweep starts
 SWEEP_FORMAT = 1
@@ -88,8 +92,8 @@ def _sweep_json(folder: Path) -> dict | None:
 
 
 def _ours_present(folder: Path, names: tuple[str, ...]) -> list[str]:
-    return sorted(p.name for p in folder.iterdir() if p.name in names or is_run_file(p.name)) \
-        if folder.is_dir() else []
+    return sorted(p.name for p in folder.iterdir() if p.name in names or is_run_file(p.name) or
+                  (p.name == SNAPSHOTS and p.is_dir())) if folder.is_dir() else []
 
 
 def _check_folder(out: Path) -> None:
@@ -128,10 +132,35 @@ def clear_run_folder(folder: Path, keep: tuple[str, ...] = ()) -> None:
     for path in folder.iterdir():
         if path.is_file() and _deletable(path.name, populations) and path.name not in keep:
             path.unlink()
+    if SNAPSHOTS not in keep:
+        clear_snapshots(folder)
     try:
         folder.rmdir()
     except OSError:  # not empty: a file of someone else's stays, and so does the folder
         pass
+
+
+def clear_snapshots(folder: Path) -> None:
+    """Delete a run folder's population snapshots (``snapshots/K/population*.npz``, and writes of
+    them cut short); a file of another name stays, and so do the folders that hold it."""
+    root = folder / SNAPSHOTS
+    if not root.is_dir():
+        return
+    for sub in root.iterdir():
+        if sub.is_dir() and sub.name.isdigit():
+            for path in sub.iterdir():
+                if path.is_file() and is_run_file(path.name) and path.name.endswith((".npz", ".tmp")):
+                    path.unlink()
+            with contextlib.suppress(OSError):
+                sub.rmdir()
+    with contextlib.suppress(OSError):
+        root.rmdir()
+
+
+def snapshot_name(problem: int, problems: int) -> str:
+    """The folder name of the snapshot after ``problem`` of a run of ``problems``: the number,
+    zero-padded to the width of ``problems``, so that the folders sort in problem order."""
+    return f"{problem:0{len(str(problems))}d}"
 
 
 def claim_run_folder(out: Path, overwrite: bool) -> None:
@@ -249,6 +278,10 @@ def run_state(folder: Path, spec: dict[str, Any], record: bool, computed_with: d
         return "missing"
     populations = [robot.get("population") for robot in meta.get("robots", []) if isinstance(robot, dict)]
     needed = ["results.parquet", *populations] + (["run.rrd"] if record else [])
+    every = spec.get("snapshots", 0)
+    if every:  # the last snapshot, written after the others
+        last = spec["problems"] // every * every
+        needed += [f"{SNAPSHOTS}/{snapshot_name(last, spec['problems'])}/{name}" for name in populations] if last else []
     if not populations or not all(populations) or not all((folder / name).is_file() for name in needed):
         return "missing"
     if not _table_is_ours(folder / "results.parquet"):  # damaged since: computed again
@@ -263,6 +296,7 @@ def store(folder: Path, files: dict[str, bytes]) -> None:
     clear_run_folder(folder, keep=tuple(files))
     folder.mkdir(parents=True, exist_ok=True)
     for name in sorted(files, key=lambda n: n == "run.json"):
+        (folder / name).parent.mkdir(parents=True, exist_ok=True)  # snapshots/K/ of a run's snapshots
         with atomic_path(folder / name, durable=True) as tmp:
             Path(tmp).write_bytes(files[name])
 

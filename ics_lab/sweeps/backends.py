@@ -39,8 +39,8 @@ def execute(job: Job, scratch: str | None = None) -> dict[str, bytes]:
         Path(scratch).mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"{job.name}.", dir=scratch) as tmp:
         run(job.spec, tmp, record=job.record, image_interval=job.image_interval, durable=False)  # the sweep syncs
-        return {p.name: p.read_bytes() for p in sorted(Path(tmp).iterdir()) if p.is_file() and not
-                p.name.startswith(".")}
+        return {p.relative_to(tmp).as_posix(): p.read_bytes() for p in sorted(Path(tmp).rglob("*"))
+                if p.is_file() and not p.name.startswith(".")}  # snapshots/K/... as well
 
 
 def error_text(exc: BaseException) -> str:

@@ -70,6 +70,10 @@ class XCSConfig:
     - ``ga_in_teaching``: whether the GA runs in a taught step's action set (default True,
       as in any step); False leaves the GA to the learner's own steps, so that no child is
       bred from the teacher's moves alone.
+    - ``condense_after``: learning steps after which the GA only copies its parents: no crossover
+      and no mutation, so that the best rules of each niche gather numerosity and the others
+      are deleted (Wilson 1995's "condensation"; Kovacs 1996 used it to reach optimal
+      populations). Covering goes on. The default 0 never condenses.
     - ``breed_taught``: whether taught rules may be GA parents (default True, as any rule).
       False leaves them out of every GA niche: the GA breeds from the learner's own rules
       only. A fully specific taught rule is accurate, so it is picked as a parent often, and
@@ -113,6 +117,7 @@ class XCSConfig:
     protect_taught: bool = False  # taught rules kept until their experience exceeds theta_del
     ga_in_teaching: bool = True  # the GA runs in taught steps' action sets too
     breed_taught: bool = True  # taught rules may be GA parents
+    condense_after: int = 0  # learning steps after which the GA copies without crossover or mutation (0: never)
 
     def __post_init__(self) -> None:
         for name in _NUMBERS:
@@ -159,6 +164,8 @@ class XCSConfig:
         check("ga_deletion", self.ga_deletion in GA_DELETIONS, f"use one of {', '.join(GA_DELETIONS)}")
         check("truncation", self.truncation in TRUNCATIONS, f"use one of {', '.join(TRUNCATIONS)}")
         check("taught_credit", self.taught_credit in TAUGHT_CREDITS, f"use one of {', '.join(TAUGHT_CREDITS)}")
+        check("condense_after", isinstance(self.condense_after, int) and not isinstance(self.condense_after, bool)
+              and self.condense_after >= 0, "use an integer >= 0 (learning steps; 0: never condense)")
         check("tie_tolerance", 0.0 <= self.tie_tolerance < 1.0, "use a number in [0, 1): 1e-9 treats rounding "
               "noise as ties, 0 compares exactly")
 

@@ -583,13 +583,15 @@ class XCS:
                  float(pop.error[parent]), float(pop.fitness[parent]), float(pop.action_set_size[parent])]
             )
         c1, c2 = children
-        if self.rng.random() < cfg.chi:
+        condensing = 0 < cfg.condense_after < self.time  # copies only (config: condense_after)
+        if not condensing and self.rng.random() < cfg.chi:
             self._crossover(c1, c2)
             c1[3:6] = c2[3:6] = [(a + b) / 2.0 for a, b in zip(c1[3:6], c2[3:6])]
         for child in children:
             child[4] *= cfg.error_reduction
             child[5] *= cfg.fitness_reduction
-            self._mutate(child, state)
+            if not condensing:
+                self._mutate(child, state)
         # cfg.ga_deletion: "after_both" deletes once both children are placed (parents stay alive
         # until then); "after_each_child" (Butz & Wilson's order) after each, so a parent may be
         # gone (its slot freed, or reused) when the second child is placed: it then cannot subsume.
