@@ -16,9 +16,12 @@ The Woods2 figures were taken with the old loop. The wall_follow ones were too, 
 re-taken, with this loop, after the IR contact fix (the IR sites moved inside the body, so that
 a sensor pressed against a wall reads 0 instead of the distance to the wall's far face), which
 changes the readings at contacts and so the runs; the old loop with the same fix gave the same
-figures, bit for bit. The data's "taken_with" says so, and how its populations came to be held
-column by column. ``take_wall_follow`` below makes those parts (``_take_run`` a run's entry,
-checked on the Woods2 runs); to re-take them into the file:
+figures, bit for bit. They were re-taken once more with the robot study's defaults (the reward
+that pays progress, the teachers' new laws, the learner's and the teaching's defaults of
+wall_follow), which change every wall_follow run on purpose. The data's "taken_with" says so,
+and how its populations came to be held column by column. ``take_wall_follow`` below makes
+those parts (``_take_run`` a run's entry, checked on the Woods2 runs); to re-take them into the
+file:
 
     python tests/test_golden.py "why they were re-taken"
 """
@@ -65,12 +68,13 @@ TAKEN_RUNS = {
                                 task_options={"episode_steps": 60, "side": "left"}),
 }
 NEW_COLUMNS = {"robot", "robot_teacher", "robot_contacts"}  # the multi-robot loop's: not in the data
-MEASURED_LATER = {"progress"}  # wall_follow's metrics added after the data was taken (measures: no run moves)
+MEASURED_LATER: set[str] = set()  # wall_follow's metrics added after the data was last taken (none since the robot study)
 # ... and of wall_follow: evaluations of the policies (episodes, seed) and of a taught population,
 # and sampled sensor states (the Woods2 evaluations and agreement: test_evaluations_... below)
 ROBOT = RunSpec("wall_follow", task_options={"episode_steps": 60})
 WALL_POLICIES = ("random", "wall_follower", "overseer")
-WALL_FIGURES = ("steps", "in_band", "along_wall", "collisions", "perimeter")  # robot_contacts came with the new loop
+WALL_FIGURES = ("steps", "in_band", "along_wall", "progress", "collisions", "perimeter")  # robot_contacts came with
+# the new loop
 WALL_RUN = RunSpec("wall_follow", "wall_follower", seed=1, problems=2, teachings=20, steps_per_teaching=10,
                    task_options={"episode_steps": 60})
 WALL_PARTS = (*[name for name in TAKEN_RUNS if name.startswith("wall_follow")], "evaluate", "sample_states",
@@ -241,6 +245,32 @@ def test_evaluations_and_sampled_states_are_the_old_ones(tmp_path):
         assert matrix[i, i] == np.mean([1.0 if s is None else 1.0 / len(s) for s in sets])
     run(WALL_RUN, tmp_path / "c")
     assert _same_figures(DATA["evaluate_population_wall"], _wall_figures(str(tmp_path / "c"), 2, 5))
+
+
+# The wall_follow runs as the data held them before the robot study re-took them, and what the
+# study changed, set back: the reward of every in-band step, the teachers' old laws, the
+# learner's old discount, exploration and no condensation, and Wilson's random covering where a
+# run did not name one (the study made the task's covering "similar").
+BEFORE_STUDY = json.loads((Path(__file__).parent / "data" / "before_robot_study.json").read_text())
+OLD_LAWS = {"wall_follower": "wall_follower:law=reactive", "overseer": "overseer:law=nearest", "none": "none"}
+OLD_WALL_FOLLOW = {"task_options": {"reward": "band"}, "xcs": {"gamma": 0.7, "p_explr": 0.3, "condense_after": 0}}
+
+
+@pytest.mark.parametrize("name", [name for name in BEFORE_STUDY if name.startswith("wall_follow")])
+def test_the_robot_studys_changes_are_switches_that_give_the_old_runs_back(name):
+    """Every change of the robot study is an option: set to the old values, the old runs come back
+    (every column but the teacher's name, and the population), so the figures of the docs taken
+    before the study are the code's too, with those settings (docs/wall-following.md)."""
+    entry = BEFORE_STUDY[name]
+    held = entry["spec"]
+    spec = RunSpec(**{**held, "teacher": OLD_LAWS[held["teacher"]],
+                      "task_options": {**held["task_options"], **OLD_WALL_FOLLOW["task_options"]},
+                      "xcs": {**held["xcs"], **OLD_WALL_FOLLOW["xcs"]}})
+    result = run(spec)
+    for column, values in entry["columns"].items():
+        if column not in ("run_id", "teacher"):
+            assert _equal(values, result.columns[column]), (name, column)
+    assert _same_columns(entry["population"], _population(result.xcs)), name
 
 
 @pytest.mark.parametrize("name", [name for name in TAKEN_RUNS if name.startswith("woods2")])

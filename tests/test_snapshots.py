@@ -98,9 +98,15 @@ def test_the_snapshots_command_prints_what_evaluate_gives(tmp_path):
     reference = found.reference_figures["progress"]
     assert lines[0].startswith("progress of greedy episodes") and f"wall_follower: {reference:.3f}" in lines[0]
     a, b = ([f["progress"] for f in c.figures] for c in found.curves)
-    assert lines[2].split() == ["2", f"{a[0]:.3f}", f"{b[0]:.3f}", f"{(a[0] + b[0]) / 2:.3f}"]
+    assert lines[2].split() == ["4", f"{a[1]:.3f}", f"{b[1]:.3f}", f"{(a[1] + b[1]) / 2:.3f}"]
+    every = command("snapshots", "wall_follow", *map(str, runs), "--episodes", "2", "--seed", "7").stdout.splitlines()
+    assert every[2].split() == ["2", f"{a[0]:.3f}", f"{b[0]:.3f}", f"{(a[0] + b[0]) / 2:.3f}"]
+    low = min((0, 1), key=lambda k: b[k])
+    assert next(line for line in every if line.startswith("b ")).split()[3:] == [
+        f"{(b[0] + b[1]) / 2 / reference:.3f}", f"{b[low] / reference:.3f}", f"(k={2 * low + 2})"]
     share = next(line for line in lines if line.startswith("a "))
-    assert share.split() == ["a", f"{a[1] / reference:.3f}", "(k=4)", f"{a[1] / reference:.3f}", "(k=4)"]
+    assert share.split() == ["a", f"{a[1] / reference:.3f}", "(k=4)", f"{a[1] / reference:.3f}",
+                             f"{a[1] / reference:.3f}", "(k=4)"]  # --from 3: the snapshot of problem 4 alone
     # judged in another room, and errors that say what to do
     lshape = evaluate_snapshots("wall_follow", [str(runs[0])], {"arena": "lshape"}, episodes=1, seed=7)
     assert lshape.task_options == {**SHORT, "arena": "lshape"}

@@ -43,11 +43,11 @@ def cmd_snapshots(args: argparse.Namespace) -> int:
     task = load_task(args.task)
     metric = args.metric or task.summary_metrics[0]
     found = evaluate_snapshots(args.task, args.runs, task_options(args.task, args.option), args.reference,
-                               args.episodes, args.seed)
+                               args.episodes, args.seed, args.start)
     known = found.reference_figures
     if metric not in known:
         raise ConfigError(f"--metric {metric!r}: task {args.task!r} measures {', '.join(known)}")
-    print(snapshots_text(found, metric, args.start), end="")
+    print(snapshots_text(found, metric), end="")
     return 0
 
 
@@ -58,8 +58,8 @@ def add_snapshots(sub: argparse._SubParsersAction) -> None:
                         description="Evaluate every population snapshot (RUN/snapshots/K/, saved by run or compare "
                         "--snapshots K) of each RUN in the same greedy episodes, in the task options the run was "
                         "run with (--option overrides them: learned in one room, judged in another), beside a "
-                        "reference policy; print the metric per snapshot and run, and each run's last and lowest "
-                        "snapshot as a share of the reference's.")
+                        "reference policy; print the metric per snapshot and run, and each run's last, mean and "
+                        "lowest snapshot as a share of the reference's.")
     sn.add_argument("task", metavar="TASK")
     sn.add_argument("runs", nargs="+", metavar="RUN", help="run folders with snapshots (a sweep's: DIR/runs/*)")
     sn.add_argument("--episodes", type=int, default=10, help="greedy episodes per snapshot (default 10)")
@@ -68,7 +68,7 @@ def add_snapshots(sub: argparse._SubParsersAction) -> None:
                     help="the policy the snapshots are judged against (default: the task's scripted teacher)")
     sn.add_argument("--metric", default=None, help="the metric shown (default: the task's main one)")
     sn.add_argument("--from", dest="start", type=int, default=0, metavar="K",
-                    help="the lowest snapshot is looked for from problem K on (default 0: all)")
+                    help="only the snapshots from problem K on (default 0: all)")
     add_task_option(sn, "a task option, over the runs' own; repeatable")
     sn.set_defaults(func=cmd_snapshots)
 

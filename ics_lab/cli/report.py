@@ -37,11 +37,11 @@ def evaluation_text(results: dict[str, dict[str, dict[str, float]]], episodes: i
                         ["policy", *names]) + "\n"
 
 
-def snapshots_text(found: SnapshotEvaluation, metric: str, start: int = 0) -> str:
+def snapshots_text(found: SnapshotEvaluation, metric: str) -> str:
     """Greedy evaluations of runs' snapshots (``evaluate_snapshots``): ``metric`` of each
     snapshot, a line per problem K and a column per run, with the mean over the runs; then,
-    per run, as a share of the reference policy's: the last snapshot, and the lowest from
-    problem ``start`` on (a collapse shows there)."""
+    per run, as a share of the reference policy's: the last snapshot, the mean and the lowest
+    of those evaluated (a collapse shows there)."""
     from pathlib import Path
 
     curves = found.curves
@@ -61,11 +61,13 @@ def snapshots_text(found: SnapshotEvaluation, metric: str, start: int = 0) -> st
             f"{options}); {found.reference}: {reference:.3f}\n")
     lines = [head + table(rows, ["problem", *names, "mean"])]
     if reference:
-        share = [[name, f"{v[max(v)] / reference:.3f} (k={max(v)})"] +
-                 [(lambda low: f"{v[low] / reference:.3f} (k={low})")(min((k for k in v if k >= start), key=v.get))
-                  if any(k >= start for k in v) else "-"] for name, v in zip(names, values)]
+        share = []
+        for name, v in zip(names, values):
+            low = min(v, key=v.get)
+            share.append([name, f"{v[max(v)] / reference:.3f} (k={max(v)})",
+                          f"{sum(v.values()) / len(v) / reference:.3f}", f"{v[low] / reference:.3f} (k={low})"])
         lines.append(f"as a share of {found.reference}'s {metric}:\n" +
-                     table(share, ["run", "last snapshot", f"lowest from k={start}"]))
+                     table(share, ["run", "last snapshot", "mean", "lowest"]))
     return "\n\n".join(lines) + "\n"
 
 

@@ -201,9 +201,10 @@ def _run_options(folder: str | Path, task: str) -> dict[str, Any]:
 
 
 def evaluate_snapshots(task: str, runs: list[str], options: dict[str, Any], reference: str | None = None,
-                       episodes: int = 10, seed: int = 2024) -> SnapshotEvaluation:
-    """Greedy episodes of every snapshot of each run (the same episodes for every snapshot, run
-    and the ``reference`` policy, by default the task's scripted teacher), in the task options
+                       episodes: int = 10, seed: int = 2024, start: int = 0) -> SnapshotEvaluation:
+    """Greedy episodes of every snapshot of each run from problem ``start`` on (the same episodes
+    for every snapshot, run and the ``reference`` policy, by default the task's scripted
+    teacher), in the task options
     each run was run with, overridden by ``options`` (a run learned in one room judged in
     another: ``{"arena": "lshape"}``). The runs must then share their options."""
     _check_seed_and_episodes(seed, episodes)
@@ -219,7 +220,10 @@ def evaluate_snapshots(task: str, runs: list[str], options: dict[str, Any], refe
     reference = reference or load_task(task).default_teacher
     curves = []
     for run in runs:
-        found = run_snapshots(run)
+        found = [(k, path) for k, path in run_snapshots(run) if k >= start]
+        if not found:
+            raise ConfigError(f"{run}: no snapshot from problem {start} on; the last is of problem "
+                              f"{run_snapshots(run)[-1][0]}")
         curves.append(SnapshotCurve(run, tuple(k for k, _ in found), tuple(
             next(iter(evaluate(spec, SavedPopulation(str(path)), episodes, seed).values())) for _, path in found)))
     figures = next(iter(evaluate(spec, reference, episodes, seed).values()))
