@@ -156,3 +156,20 @@ def test_states_met_are_the_policys_own_and_agree_compares_on_them(tmp_path):
     assert printed.stdout.splitlines()[0] == \
         f"agreement of greedy actions on {n} sensor states met in the populations' own greedy episodes"
     assert printed.stdout.splitlines()[2].split()[-1] == f"{matrix[0, 1]:.2f}"
+
+
+def test_a_snapshot_folder_speaks_for_its_run_and_compacts_on_its_own_states(tmp_path):
+    """A snapshot folder has no run.json: the run's says what task and names its population
+    has, so the rule commands read it as they read the run; compaction may judge the rules on
+    the states the full population meets itself (--states learned)."""
+    out = tmp_path / "run"
+    run(SPEC, out)
+    shown = command("rules", "show", str(out / "snapshots" / "4"), "--limit", "3")
+    assert shown.returncode == 0 and "of task wall_follow" in shown.stdout, shown.stderr
+    compacted = command("rules", "compact", str(out / "snapshots" / "4"), "--method", "cra", "--states", "learned",
+                        "--episodes", "2", "--evaluation-episodes", "1", "--limit", "0")
+    assert compacted.returncode == 0, compacted.stderr
+    head = compacted.stdout.splitlines()[0]
+    own = states_met(RunSpec("wall_follow", task_options=SHORT), str(out / "snapshots" / "4"), episodes=2, seed=12345)
+    assert head.startswith(f"agreement: share of {len(own)} sensor states met in 2 greedy episodes of the full "
+                           f"population ({len({s.tobytes() for s in own})} distinct)"), head

@@ -197,7 +197,7 @@ def cmd_rules(args: argparse.Namespace) -> int:
             raise ConfigError(f"--out {args.out}: writes one compacted set; give one SOURCE and one --method")
         reports, what = rules.compare_compactions(args.sources, methods, args.robot, args.task, args.episodes,
                                                   args.evaluation_episodes, args.seed, args.min_experience,
-                                                  args.max_error)
+                                                  args.max_error, args.states)
         from ics_lab.plugins import load_task
 
         table = reports[0].compacted.table
@@ -278,6 +278,10 @@ def add_rules(sub: argparse._SubParsersAction) -> None:
                     help="greedy episodes of each set (default 100; 0: none)")
     co.add_argument("--seed", type=int, default=2024, help="seed of the greedy episodes (default 2024)")
     co.add_argument("--limit", type=int, default=20, help="compacted rules to show, for one source and method")
+    co.add_argument("--states", choices=("teacher", "learned"), default="teacher",
+                    help="for a task that cannot list its states: teacher (default), the states of the task's "
+                    "scripted teacher and of random actions; learned, the states the full population meets in "
+                    "its own greedy episodes (--episodes of them)")
     thresholds(co)
     common(co)
     ba = rs.add_parser("basic", help="the basic rules: rules that recur across runs, with their support",

@@ -78,10 +78,14 @@ def _task_for(table: RuleTable, options: dict[str, Any] | None = None) -> tuple[
     return task, index
 
 
-def states_for(table: RuleTable, episodes: int = 4, seed: int = 12345) -> tuple[list[np.ndarray], str]:
+def states_for(table: RuleTable, episodes: int = 4, seed: int = 12345, kind: str = "teacher"
+               ) -> tuple[list[np.ndarray], str]:
     """The states to judge the table's rules on, and what they are: every state of a task
-    that lists them (Woods2's cells), else the sensor states ``ics-lab agree`` samples."""
-    from ics_lab.populations.evaluate import sample_states
+    that lists them (Woods2's cells), else the sensor states ``ics-lab agree`` samples
+    (``kind`` teacher: of the task's scripted teacher and random actions; learned: of the
+    table's own greedy episodes)."""
+    from ics_lab.populations.evaluate import STATES, sample_states, states_met
+    from ics_lab.populations.policies import RuleSet
     from ics_lab.runs.run import RunSpec
 
     task, index = _task_for(table)
@@ -92,10 +96,16 @@ def states_for(table: RuleTable, episodes: int = 4, seed: int = 12345) -> tuple[
     if every is not None:
         return list(every), (f"every state {table.task} lists ({len(every)}, of which "
                              f"{len({s.tobytes() for s in every})} distinct)")
-    states = sample_states(RunSpec(table.task, task_options=table.task_options), episodes=episodes, seed=seed,
-                           robot=index)
-    return states, (f"{len(states)} sensor states sampled in {episodes} episodes ({len({s.tobytes() for s in states})} "
-                    "distinct)")
+    if kind not in STATES:
+        raise ConfigError(f"--states {kind!r}: use {' or '.join(STATES)}")
+    spec = RunSpec(table.task, task_options=table.task_options)
+    if kind == "learned":
+        states = states_met(spec, RuleSet(table), episodes=episodes, seed=seed, robot=index)
+        where = f"met in {episodes} greedy episodes of the full population"
+    else:
+        states = sample_states(spec, episodes=episodes, seed=seed, robot=index)
+        where = f"sampled in {episodes} episodes"
+    return states, f"{len(states)} sensor states {where} ({len({s.tobytes() for s in states})} distinct)"
 
 
 def coverer_for(name: str) -> Any:
@@ -162,10 +172,11 @@ def compact(table: RuleTable, method: str, states: list[np.ndarray], min_experie
 
 def compare_compactions(sources: list[str], methods: list[str], robot: str | None = None, task: str | None = None,
                         episodes: int = 4, evaluation_episodes: int = 100, seed: int = 2024,
-                        min_experience: int | None = None, max_error: float | None = None
-                        ) -> tuple[list[CompactionReport], str]:
-    """Every source compacted by every method, judged on the same states and the same greedy
-    episodes; returns the reports and what the states were."""
+                        min_experience: int | None = None, max_error: float | None = None,
+                        states: str = "teacher") -> tuple[list[CompactionReport], str]:
+    """Every source compacted by every method, judged on the same states (``states_for``'s
+    ``kind``: each source's own with learned) and the same greedy episodes; returns the
+    reports and what the states were."""
     if evaluation_episodes < 0:
         raise ConfigError(f"--evaluation-episodes {evaluation_episodes}: use an integer >= 0 (0: no episodes)")
     bad = [m for m in methods if m not in METHODS]
@@ -175,7 +186,7 @@ def compare_compactions(sources: list[str], methods: list[str], robot: str | Non
     for source in sources:
         with _naming(source):
             found, what = _compactions(source, methods, robot, task, episodes, evaluation_episodes, seed,
-                                       min_experience, max_error)
+                                       min_experience, max_error, states)
         reports += found
     return reports, what
 
@@ -193,11 +204,11 @@ def _naming(path: str | Path) -> Iterator[None]:
 
 
 def _compactions(source: str, methods: list[str], robot: str | None, task: str | None, episodes: int,
-                 evaluation_episodes: int, seed: int, min_experience: int | None, max_error: float | None
-                 ) -> tuple[list[CompactionReport], str]:
+                 evaluation_episodes: int, seed: int, min_experience: int | None, max_error: float | None,
+                 kind: str = "teacher") -> tuple[list[CompactionReport], str]:
     """One source compacted by every method (``compare_compactions``)."""
     table = load_rules(source, robot, task)
-    states, what = states_for(table, episodes)
+    states, what = states_for(table, episodes, kind=kind)
     full = table.learner(coverer=coverer_for(table.covering))
     full_figures = _evaluate(table, evaluation_episodes, seed) if evaluation_episodes else {}
     reports = []

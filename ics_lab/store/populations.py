@@ -96,7 +96,10 @@ class PopulationEntry:
 
 
 def run_json(folder: Path) -> dict[str, Any] | None:
+    """The run.json of a run folder; for a snapshot folder (RUN/snapshots/K/), its run's."""
     path = folder / "run.json"
+    if not path.is_file() and folder.parent.name == "snapshots" and folder.name.isdigit():
+        path = folder.parent.parent / "run.json"
     if not path.is_file():
         return None
     try:
