@@ -202,11 +202,12 @@ def _run_options(folder: str | Path, task: str) -> dict[str, Any]:
 
 def evaluate_snapshots(task: str, runs: list[str], options: dict[str, Any], reference: str | None = None,
                        episodes: int = 10, seed: int = 2024, start: int = 0) -> SnapshotEvaluation:
-    """Greedy episodes of every snapshot of each run from problem ``start`` on (the same episodes
-    for every snapshot, run and the ``reference`` policy, by default the task's scripted
-    teacher), in the task options
-    each run was run with, overridden by ``options`` (a run learned in one room judged in
-    another: ``{"arena": "lshape"}``). The runs must then share their options."""
+    """Greedy episodes of every snapshot of each run from problem ``start`` on (the same
+    episodes for every snapshot, run and the ``reference`` policy, by default the task's
+    scripted teacher), in the task options each run was run with, overridden by ``options``
+    (a run learned in one room judged in another: ``{"arena": "lshape"}``). The runs must then
+    share their options. In a run of several robots, each follows its own snapshot and the
+    figures are robot 0's."""
     _check_seed_and_episodes(seed, episodes)
     if not runs:
         raise ConfigError("give one or more run folders with snapshots")
