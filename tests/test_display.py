@@ -19,7 +19,7 @@ from ics_lab.sim.world import SimulationError
 
 ROOT = Path(__file__).resolve().parents[1]
 WOODS2 = RunSpec("woods2", "oracle", seed=0, problems=4)
-ROBOT = RunSpec("wall_follow", "wall_follower", seed=5, problems=1, teachings=3, steps_per_teaching=5,
+ROBOT = RunSpec("wall_follow", "wall_follower", seed=0, problems=1, teachings=3, steps_per_teaching=5,
                 task_options={"episode_steps": 40})
 PER_PROBLEM = ("steps", "reward", "system_error", "macro_size", "micro_size", "teachings")
 # the IR sensors of models/diffdrive/diffdrive.xml in IR_NAMES order: place (x, y) on the robot, direction (x, y)
