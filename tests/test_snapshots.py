@@ -68,6 +68,7 @@ def test_a_replaced_or_failed_run_leaves_no_snapshot_of_its_own(tmp_path):
     assert not (other / "snapshots").exists()  # the snapshot of problem 2 went with the run
 
 
+@pytest.mark.slow  # a sweep on spawned workers, twice
 def test_a_sweep_stores_the_snapshots_and_redoes_a_run_that_lost_its_last(tmp_path):
     args = ["compare", "wall_follow", "--teachers", "none", "--seeds", "2", "--problems", "4", "--snapshots", "2",
             "--option", "episode_steps=15", "--out", str(tmp_path), "--quiet"]
