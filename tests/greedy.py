@@ -41,3 +41,32 @@ def greedy_episodes(options: dict, populations: list, episodes: int, seed: int =
                      for i in range(len(learners))])
     task.close()
     return [{k: float(np.mean([row[i][k] for row in rows])) for k in rows[0][i]} for i in range(len(learners))]
+
+
+def teacher_walk(options: dict, episodes: int, seed: int, taught=lambda episode: True) -> list[list[int]]:
+    """The bits robot 0 meets when the task's scripted teacher drives the episodes that
+    ``taught(episode)`` names and random actions the others, from the seed's task and policy
+    streams: what ``sample_states`` (the teacher in even episodes) and ``states_met`` of the
+    teacher (in every one) document; a state is the robot's bits where it chose each action."""
+    from ics_lab.plugins import parse_teacher
+    from ics_lab.teacher import View
+
+    task_rng, policy_rng = np.random.default_rng(seed).spawn(2)
+    task = WallFollow(task_rng, **options)
+    teacher = parse_teacher(task.default_teacher).build(task, policy_rng, robot=0)
+    walked = []
+    try:
+        for episode in range(episodes):
+            ts = task.reset()
+            teacher.reset()
+            step = 0
+            while not ts.last():
+                obs = ts.observation[0]
+                walked.append(obs["bits"].tolist())
+                action = teacher.advise(View(0, obs["bits"], obs, None, step, task.alarm(0))) if taught(episode) \
+                    else None
+                ts = task.step((int(policy_rng.integers(5)) if action is None else action,))
+                step += 1
+    finally:
+        task.close()
+    return walked

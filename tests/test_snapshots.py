@@ -8,12 +8,11 @@ import numpy as np
 import pytest
 
 from commands import command
+from greedy import teacher_walk
 from ics_lab.errors import ConfigError, IcsLabError
-from ics_lab.plugins import load_task, parse_teacher
 from ics_lab.populations.evaluate import compare_populations, evaluate, evaluate_snapshots, states_met
 from ics_lab.runs.run import RunSpec, run
 from ics_lab.store.populations import load_population
-from ics_lab.teacher import View
 
 SHORT = {"episode_steps": 20}
 SPEC = RunSpec("wall_follow", "wall_follower", seed=4, problems=5, teachings=4, task_options=SHORT, snapshots=2)
@@ -129,22 +128,7 @@ def test_the_snapshots_command_prints_what_evaluate_gives(tmp_path):
 def test_states_met_are_the_policys_own_and_agree_compares_on_them(tmp_path):
     spec = RunSpec("wall_follow", task_options=SHORT)
     states = states_met(spec, "wall_follower", episodes=2, seed=5)
-    # replayed here: the teacher drives both episodes from the seed's task and policy streams
-    task_rng, policy_rng = np.random.default_rng(5).spawn(2)
-    task = load_task("wall_follow")(task_rng, **SHORT)
-    teacher = parse_teacher("wall_follower").build(task, policy_rng, robot=0)
-    replayed = []
-    for _ in range(2):
-        ts = task.reset()
-        teacher.reset()
-        step = 0
-        while not ts.last():
-            obs = ts.observation[0]
-            replayed.append(obs["bits"].tolist())
-            action = teacher.advise(View(0, obs["bits"], obs, None, step, task.alarm(0)))
-            ts = task.step((int(policy_rng.integers(5)) if action is None else action,))
-            step += 1
-    task.close()
+    replayed = teacher_walk(SHORT, 2, 5)  # the teacher drives both episodes (tests/greedy.py)
     assert [s.tolist() for s in states] == replayed
     for seed, out in enumerate((tmp_path / "a", tmp_path / "b")):
         run(RunSpec(**{**SPEC.__dict__, "seed": seed, "snapshots": 0}), out)

@@ -15,7 +15,7 @@ from ics_lab.plugins import load_task, load_teacher, parse_teacher
 from ics_lab.teacher import View
 from ics_lab.xcs import XCS, XCSConfig
 
-from greedy import greedy_episodes  # tests/greedy.py
+from greedy import greedy_episodes, teacher_walk  # tests/greedy.py
 
 WallFollow = load_task("wall_follow")
 
@@ -315,22 +315,8 @@ def test_sampled_states_are_bit_vectors_of_the_task():
     # each sensor's 4 bits are a thermometer code: below a threshold means below every larger one
     assert all((np.diff(s.reshape(6, 4).astype(int), axis=1) >= 0).all() for s in states)
     # The same states replayed here, as sample_states documents them: the task's scripted teacher
-    # drives the even episodes, random actions the odd ones, from the seed's task and policy
-    # streams; a state is the robot's bits where it chose each action.
-    task_rng, policy_rng = np.random.default_rng(12345).spawn(2)
-    task = WallFollow(task_rng)
-    teacher = parse_teacher(task.default_teacher).build(task, policy_rng, robot=0)
-    replayed = []
-    for episode in range(2):
-        ts = task.reset()
-        teacher.reset()
-        step = 0
-        while not ts.last():
-            obs = ts.observation[0]
-            replayed.append(obs["bits"].tolist())
-            action = teacher.advise(View(0, obs["bits"], obs, None, step, task.alarm(0))) if episode == 0 else None
-            ts = task.step((int(policy_rng.integers(5)) if action is None else action,))
-            step += 1
+    # drives the even episodes, random actions the odd ones (tests/greedy.py)
+    replayed = teacher_walk({}, 2, 12345, taught=lambda episode: episode % 2 == 0)
     assert [s.tolist() for s in states] == replayed
     assert len({tuple(s) for s in replayed[:300]}) > 3 and replayed[:300] != replayed[300:]  # two different walks
 
