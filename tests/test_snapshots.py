@@ -123,6 +123,12 @@ def test_the_snapshots_command_prints_what_evaluate_gives(tmp_path):
         refused.stderr
     with pytest.raises(IcsLabError, match="woods2"):
         evaluate_snapshots("woods2", [str(runs[0])], {})
+    for args, needle in ((["--metric", "speed"], "--metric 'speed': task 'wall_follow' measures steps, in_band"),
+                         (["--from", "9"], "no snapshot from problem 9 on; the last is of problem 4")):
+        bad = command("snapshots", "wall_follow", str(runs[0]), "--episodes", "1", *args)
+        assert bad.returncode == 2 and needle in bad.stderr and "Traceback" not in bad.stderr, bad.stderr
+    missing = command("snapshots", "wall_follow", str(tmp_path / "nowhere"))
+    assert missing.returncode == 2 and "nowhere: no such folder" in missing.stderr
 
 
 def test_states_met_are_the_policys_own_and_agree_compares_on_them(tmp_path):

@@ -40,13 +40,9 @@ def cmd_snapshots(args: argparse.Namespace) -> int:
     from ics_lab.populations.evaluate import evaluate_snapshots
     from ics_lab.runs.run import task_options
 
-    task = load_task(args.task)
-    metric = args.metric or task.summary_metrics[0]
+    metric = args.metric or load_task(args.task).summary_metrics[0]
     found = evaluate_snapshots(args.task, args.runs, task_options(args.task, args.option), args.reference,
-                               args.episodes, args.seed, args.start)
-    known = found.reference_figures
-    if metric not in known:
-        raise ConfigError(f"--metric {metric!r}: task {args.task!r} measures {', '.join(known)}")
+                               args.episodes, args.seed, args.start, metric)
     print(snapshots_text(found, metric), end="")
     return 0
 

@@ -191,6 +191,8 @@ def run_snapshots(folder: str | Path) -> list[tuple[int, Path]]:
 
 def _run_options(folder: str | Path, task: str) -> dict[str, Any]:
     """The task options a run folder's run.json says it was run with (its task must be ``task``)."""
+    if not Path(folder).is_dir():
+        raise FileFormatError(f"{folder}: no such folder; give a run folder written by ics-lab run or compare")
     meta = run_json(Path(folder))
     if meta is None:
         raise FileFormatError(f"{folder}: no run.json; give a run folder written by ics-lab run or compare")
@@ -201,13 +203,14 @@ def _run_options(folder: str | Path, task: str) -> dict[str, Any]:
 
 
 def evaluate_snapshots(task: str, runs: list[str], options: dict[str, Any], reference: str | None = None,
-                       episodes: int = 10, seed: int = 2024, start: int = 0) -> SnapshotEvaluation:
+                       episodes: int = 10, seed: int = 2024, start: int = 0, metric: str | None = None
+                       ) -> SnapshotEvaluation:
     """Greedy episodes of every snapshot of each run from problem ``start`` on (the same
     episodes for every snapshot, run and the ``reference`` policy, by default the task's
     scripted teacher), in the task options each run was run with, overridden by ``options``
     (a run learned in one room judged in another: ``{"arena": "lshape"}``). The runs must then
     share their options. In a run of several robots, each follows its own snapshot and the
-    figures are robot 0's."""
+    figures are robot 0's. ``metric``, if given, must be one the task measures."""
     _check_seed_and_episodes(seed, episodes)
     if not runs:
         raise ConfigError("give one or more run folders with snapshots")
@@ -219,6 +222,9 @@ def evaluate_snapshots(task: str, runs: list[str], options: dict[str, Any], refe
                           "with --option")
     spec = RunSpec(task, task_options=chosen[0])
     reference = reference or load_task(task).default_teacher
+    figures = next(iter(evaluate(spec, reference, episodes, seed).values()))  # first: a bad metric costs little
+    if metric is not None and metric not in figures:
+        raise ConfigError(f"--metric {metric!r}: task {task!r} measures {', '.join(figures)}")
     curves = []
     for run in runs:
         found = [(k, path) for k, path in run_snapshots(run) if k >= start]
@@ -227,5 +233,4 @@ def evaluate_snapshots(task: str, runs: list[str], options: dict[str, Any], refe
                               f"{run_snapshots(run)[-1][0]}")
         curves.append(SnapshotCurve(run, tuple(k for k, _ in found), tuple(
             next(iter(evaluate(spec, SavedPopulation(str(path)), episodes, seed).values())) for _, path in found)))
-    figures = next(iter(evaluate(spec, reference, episodes, seed).values()))
     return SnapshotEvaluation(tuple(curves), reference, figures, chosen[0], episodes, seed)
