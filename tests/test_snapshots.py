@@ -48,6 +48,11 @@ def test_snapshots_need_a_folder_and_a_count(tmp_path):
         run(RunSpec(**{**SPEC.__dict__, "snapshots": -1}), tmp_path / "bad")
     bad = command("run", "wall_follow", "--problems", "2", "--snapshots", "x", "--out", str(tmp_path / "x"))
     assert bad.returncode == 2 and "--snapshots" in bad.stderr and "Traceback" not in bad.stderr
+    out = tmp_path / "said"
+    said = command("run", "wall_follow", "--problems", "5", "--snapshots", "2", "--option", "episode_steps=5",
+                   "--out", str(out), "--quiet")
+    assert said.returncode == 0 and said.stdout.splitlines()[-1].endswith(
+        f"run.json, snapshots/ (2: ics-lab snapshots wall_follow {out})"), said.stdout
 
 
 def test_a_replaced_or_failed_run_leaves_no_snapshot_of_its_own(tmp_path):

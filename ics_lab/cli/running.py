@@ -54,9 +54,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     files = population_files(result.robots)
     rules = ", ".join(f"{name} {x.pop.macro_size} rules ({x.pop.micro_size} micro)"
                       for name, x in zip(result.robots, result.learners))
+    taken = args.problems // spec.snapshots if spec.snapshots else 0
     print(f"{spec.run_id}: {args.problems} problems in {result.seconds:.1f} s; {rules}; wrote "
           f"{args.out}/results.parquet, results.csv, {', '.join(files)}, run.json"
-          f"{', run.rrd (ics-lab view ' + args.out + ')' if args.record else ''}")
+          f"{', run.rrd (ics-lab view ' + args.out + ')' if args.record else ''}"
+          f"{f', snapshots/ ({taken}: ics-lab snapshots {args.task} {args.out})' if taken else ''}")
     return 0
 
 
