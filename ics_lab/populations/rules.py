@@ -188,6 +188,8 @@ def compare_compactions(sources: list[str], methods: list[str], robot: str | Non
             found, what = _compactions(source, methods, robot, task, episodes, evaluation_episodes, seed,
                                        min_experience, max_error, states)
         reports += found
+    if states == "learned" and len(sources) > 1:  # each source was judged on its own states
+        what = f"the sensor states each full population meets in {episodes} greedy episodes of its own"
     return reports, what
 
 
