@@ -346,6 +346,7 @@ def advice(teacher: str, task: str | type[Task], options: dict[str, Any], seed: 
                     for i, t in teachers.items():
                         obs = ts.observation[i]
                         view = View(i, obs["bits"], obs, env.world(i) if t.sees == "world" else None, step, env.alarm(i))
+                        t.observe(view)
                         a = t.advise(view)
                         n_actions = env.robots[i].n_actions
                         _require(a is None or (isinstance(a, (int, np.integer)) and not isinstance(a, bool)

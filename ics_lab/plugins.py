@@ -28,7 +28,8 @@ point's, or one that is not a plain string in its class) is looked up by the ful
 above, which also gives its errors; ``tasks()`` and ``teachers()`` are the full search.
 
 Teachers are given as specs: ``name``, ``name:value`` (the first parameter) or
-``name:key=value:key=value`` (``noisy:0.2``, ``noisy:rate=0.2:base=oracle``).
+``name:key=value:key=value`` (``noisy:0.2``, ``noisy:rate=0.2:base=oracle``); a wrapper
+and what it wraps joined by ``/`` (``noisy:0.1/sparse:share=0.3/wall_follower``).
 """
 
 from __future__ import annotations
@@ -320,8 +321,22 @@ def parse_teachers(text: str, robots: list[str], option: str = "--teacher") -> l
 
 
 def parse_teacher(text: str) -> TeacherSpec:
-    """``noisy:0.2`` -> TeacherSpec('noisy', {'rate': 0.2}); errors name the spec and the fix."""
+    """``noisy:0.2`` -> TeacherSpec('noisy', {'rate': 0.2}); errors name the spec and the fix.
+
+    A wrapper and the teacher it wraps may be joined by ``/``, outermost first:
+    ``noisy:0.1/sparse:share=0.3/wall_follower`` is ``noisy`` with ``base`` set to the rest
+    (wrappers compose so, to any depth)."""
     text = text.strip()
+    head, slash, rest = text.partition("/")
+    if slash and load_teacher(head.split(":", 1)[0].strip()).wraps:
+        spec = parse_teacher(head)
+        if "base" in spec.params:
+            raise ConfigError(f"teacher {text!r}: {head!r} names its base twice (base= and /): give it once, "
+                              "e.g. noisy:0.1/wall_follower")
+        if not rest.strip():
+            raise ConfigError(f"teacher {text!r} ends with /: name the teacher {head!r} wraps, "
+                              "e.g. noisy:0.1/wall_follower")
+        return TeacherSpec(text, spec.name, {**spec.params, "base": rest.strip()})
     name, *parts = text.split(":")
     cls = load_teacher(name)
     names = list(cls.params)

@@ -6,7 +6,8 @@ declares what it sees: ``"sensors"`` (only what the robot senses: teaching based
 on sensor information) or ``"world"`` (overlooking the arena: teaching based on
 observation); a sensors teacher's view has ``world=None``.
 
-A teacher teaches one robot of the task (``self.robot``, its index). It has a
+A teacher teaches one robot of the task (``self.robot``, its index). ``observe(view)``
+is called at every step, whether or not advice is asked for then. It has a
 lifecycle: ``open()`` before the first problem and ``close()`` after the last (or
 ``with teacher:``), so that a teacher that reads a device (a keyboard, a gamepad)
 can take it and release it cleanly, whatever ends the run.
@@ -106,6 +107,11 @@ class Teacher(abc.ABC):
 
     def reset(self) -> None:
         """Called at the start of every problem."""
+
+    def observe(self, view: View) -> None:
+        """Called at every step of every problem, before ``advise`` (which is called only when
+        advice is asked for): a teacher that answers for what it saw earlier (``delayed``)
+        keeps the views here. By default it keeps nothing."""
 
     @abc.abstractmethod
     def advise(self, view: View) -> int | None:

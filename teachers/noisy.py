@@ -1,7 +1,22 @@
-"""Noisy and sparse variants of any teacher."""
+"""Variants of any teacher, for teachers that behave like people: wrong now and then
+(``noisy``), answering some requests only (``sparse``), late (``delayed``), and the three
+together (``person_like``).
+
+Wrappers compose, outermost first: ``noisy:0.1/sparse:share=0.3/delayed:0.3/wall_follower``
+is a wall follower whose advice comes 0.3 s late, for 30% of the requests, and 10% of it
+wrong. ``base=`` names the wrapped teacher as well (``noisy:rate=0.2:base=oracle``); without
+either, a wrapper wraps the task's scripted teacher.
+
+Random draws: a wrapper draws from the run's teacher stream, shared with the teacher it
+wraps, unless it is given a ``seed`` of its own; then its draws come from a stream of
+that seed alone (derived from the run's seed, so each run still draws its own), and
+changing another wrapper, or the base, changes none of them.
+"""
 
 from __future__ import annotations
 
+import collections
+import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -13,6 +28,23 @@ from ics_lab.teacher import Teacher, View
 if TYPE_CHECKING:
     from ics_lab.task import Task
 
+_OWN_STREAM = 0x7EAC4E5  # marks the spawn key of a wrapper's own stream (see own_stream)
+
+
+def own_stream(rng: np.random.Generator, seed: int) -> np.random.Generator:
+    """A stream for ``seed`` alone, derived from the seed sequence ``rng`` was made from (not
+    from its draws): the same for the same run and seed, whatever else draws from ``rng``."""
+    sequence = rng.bit_generator.seed_seq
+    if not isinstance(sequence, np.random.SeedSequence):  # a generator made without one
+        return np.random.default_rng([_OWN_STREAM, seed])
+    return np.random.default_rng(np.random.SeedSequence(
+        sequence.entropy, spawn_key=(*sequence.spawn_key, _OWN_STREAM, seed)))
+
+
+_BASE = OptionSpec(str, None, "the teacher to wrap (a wrapper chain too); default: the task's scripted teacher")
+_SEED = OptionSpec(int, None, "a random stream of this wrapper's own (default: the run's teacher stream, shared "
+                   "with its base)")
+
 
 class _Wrapper(Teacher):
     """A teacher built around another one (``base``, default: the task's scripted teacher)."""
@@ -22,29 +54,34 @@ class _Wrapper(Teacher):
     def __init__(self, task: Task, rng: np.random.Generator, robot: int = 0, **params: Any) -> None:
         super().__init__(task, rng, robot, **params)
         self.check()
+        seed = getattr(self, "seed", None)
+        if seed is not None:
+            if seed < 0:
+                raise ConfigError(f"teacher {self.name}: seed={seed} is invalid; use an integer >= 0")
+            self.rng = own_stream(rng, seed)
         self.inner = self._make_base(task, rng, self.base, robot)
         self.sees = self.inner.sees  # what the base sees, the wrapper sees
 
     def check(self) -> None:
         """Raise ConfigError for parameters out of range."""
 
-    @staticmethod
-    def _make_base(task: Task, rng: np.random.Generator, name: str | None, robot: int) -> Teacher:
+    def _make_base(self, task: Task, rng: np.random.Generator, name: str | None, robot: int) -> Teacher:
         from ics_lab.plugins import parse_teacher
 
         spec = parse_teacher(name or task.default_teacher)
-        if spec.name in ("noisy", "sparse"):
-            raise ConfigError(f"base teacher {spec.text!r}: wrap a plain teacher, not another variant")
         base = spec.build(task, rng, robot)
         if not base.teaches:
             raise ConfigError(
-                f"task {task.name!r} has no scripted teacher to wrap: name one, e.g. noisy:0.2:base=oracle"
+                f"task {task.name!r} has no scripted teacher to wrap: name one, e.g. {self.name}/oracle"
                 if name is None else f"base teacher {spec.text!r} never teaches: wrap one that does"
             )
         return base
 
     def reset(self) -> None:
         self.inner.reset()
+
+    def observe(self, view: View) -> None:
+        self.inner.observe(view)
 
     def open(self) -> None:
         self.inner.open()
@@ -61,7 +98,8 @@ class Noisy(_Wrapper):
     summary = "a teacher (default: the task's scripted one) that errs with probability rate"
     params = {
         "rate": OptionSpec(float, 0.1, "probability that an advice is replaced by a random other action (0..1)"),
-        "base": OptionSpec(str, None, "the teacher to make noisy; default: the task's scripted teacher"),
+        "base": _BASE,
+        "seed": _SEED,
     }
 
     def check(self) -> None:
@@ -77,13 +115,16 @@ class Noisy(_Wrapper):
 
 
 class Sparse(_Wrapper):
-    """Another teacher that answers only every ``every``-th time it is asked (None otherwise)."""
+    """Another teacher that answers only some of the times it is asked (None otherwise): every
+    ``every``-th request, or, with ``share``, each request with that probability."""
 
     name = "sparse"
-    summary = "a teacher (default: the task's scripted one) that answers only every k-th request"
+    summary = "a teacher (default: the task's scripted one) that answers every k-th request, or a random share"
     params = {
-        "every": OptionSpec(int, 2, "answer one request in this many (>= 1)"),
-        "base": OptionSpec(str, None, "the teacher to make sparse; default: the task's scripted teacher"),
+        "every": OptionSpec(int, None, "answer one request in this many (>= 1; 2 unless share is given)"),
+        "base": _BASE,
+        "share": OptionSpec(float, None, "answer each request with this probability (0..1) instead"),
+        "seed": _SEED,
     }
 
     def __init__(self, task: Task, rng: np.random.Generator, robot: int = 0, **params: Any) -> None:
@@ -91,10 +132,97 @@ class Sparse(_Wrapper):
         self._asked = 0  # requests so far, over all problems
 
     def check(self) -> None:
-        if self.every < 1:
+        if self.share is not None:
+            if self.every is not None:
+                raise ConfigError(f"teacher sparse: every={self.every} and share={self.share} both say how often "
+                                  "it answers; give one")
+            if not 0.0 <= self.share <= 1.0:
+                raise ConfigError(f"teacher sparse: share={self.share} is out of range; use a probability in 0..1")
+        elif self.every is None:
+            self.every = 2
+        elif self.every < 1:
             raise ConfigError(f"teacher sparse: every={self.every} is invalid; use an integer >= 1")
 
     def advise(self, view: View) -> int | None:
-        self._asked += 1
         action = self.inner.advise(view)
+        if self.share is not None:
+            return action if self.rng.random() < self.share else None
+        self._asked += 1
         return action if self._asked % self.every == 0 else None
+
+
+class Delayed(_Wrapper):
+    """Another teacher that answers for what it saw ``delay`` seconds ago: a person's reaction
+    time. The delay is counted in the task's control steps, rounded to the nearest (half a step
+    up): 0.3 s is 3 steps at 10 Hz (wall_follow), 2 at 5 Hz (soccer, 0.4 s). For the first
+    steps of a problem, before anything that old was seen, it gives no advice. It wraps teachers
+    that see the sensors only: a view keeps the robot's readings, not the world's state."""
+
+    name = "delayed"
+    summary = "a teacher (default: the task's scripted one) whose advice is for what it saw delay seconds ago"
+    params = {
+        "delay": OptionSpec(float, 0.3, "reaction time in seconds (>= 0), rounded to the task's control steps"),
+        "base": _BASE,
+    }
+
+    def __init__(self, task: Task, rng: np.random.Generator, robot: int = 0, **params: Any) -> None:
+        super().__init__(task, rng, robot, **params)
+        if self.steps and self.inner.sees != "sensors":
+            raise ConfigError(f"teacher delayed: its base {self.inner.spec!r} sees the world, and a view keeps only "
+                              "the robot's readings, not the world as it was: delay a teacher that sees the "
+                              "sensors (e.g. wall_follower, striker)")
+        self._views: collections.deque[View] = collections.deque(maxlen=self.steps + 1)
+
+    def check(self) -> None:
+        if not (math.isfinite(self.delay) and self.delay >= 0.0):
+            raise ConfigError(f"teacher delayed: delay={self.delay} is invalid; use seconds >= 0")
+        dt = float(self.task.control_dt)
+        self.steps = math.floor(self.delay / dt + 0.5 + 1e-9)  # half a step up, whatever the rounding of /
+        if self.delay > 0 and self.steps == 0:
+            raise ConfigError(f"teacher delayed: delay={self.delay} s is less than half of task "
+                              f"{self.task.name!r}'s {dt:g} s control step, so it would not delay at all: "
+                              f"give at least {dt / 2:g} s, or delay=0")
+
+    def reset(self) -> None:
+        self._views.clear()
+        self.inner.reset()
+
+    def observe(self, view: View) -> None:
+        self._views.append(view)
+        if len(self._views) > self.steps:  # the base has seen everything up to the view it answers for
+            self.inner.observe(self._views[0])
+
+    def advise(self, view: View) -> int | None:
+        if not self._views or self._views[-1] is not view:  # asked without observe() first
+            self.observe(view)
+        if len(self._views) <= self.steps:
+            return None
+        return self.inner.advise(self._views[0])
+
+
+class PersonLike(_Wrapper):
+    """A scripted teacher made to behave like a person: its advice comes ``delay`` seconds late
+    (``delayed``), answers each request with probability ``answers`` (``sparse:share``) and
+    is wrong with probability ``wrong`` (``noisy``): ``noisy:WRONG:seed=1/sparse:share=ANSWERS:
+    seed=2/delayed:DELAY/BASE``, each part with a random stream of its own."""
+
+    name = "person_like"
+    summary = "a teacher (default: the task's scripted one) late, answering a share of requests, sometimes wrong"
+    params = {
+        "delay": OptionSpec(float, 0.3, "reaction time in seconds, rounded to the task's control steps"),
+        "answers": OptionSpec(float, 0.3, "probability that a request is answered"),
+        "wrong": OptionSpec(float, 0.1, "probability that an answer is a random other action"),
+        "base": _BASE,
+    }
+
+    def _make_base(self, task: Task, rng: np.random.Generator, name: str | None, robot: int) -> Teacher:
+        chain = (f"noisy:rate={self.wrong}:seed=1/sparse:share={self.answers}:seed=2/"
+                 f"delayed:delay={self.delay}/{name or task.default_teacher}")
+        try:
+            return super()._make_base(task, rng, chain, robot)
+        except ConfigError as exc:  # name the teacher the person asked for, and its parameter
+            raise ConfigError(f"teacher person_like ({chain}): {exc}".replace(
+                "give at least", "give person_like:delay= at least")) from None
+
+    def advise(self, view: View) -> int | None:
+        return self.inner.advise(view)

@@ -258,7 +258,7 @@ def test_noisy_teacher_error_rate_and_determinism():
 @pytest.mark.parametrize("spec,fix", [
     ("noisy:2", "out of range"),
     ("noisy:x", "not a valid float"),
-    ("noisy:0.1:oracle:3", "too many"),
+    ("noisy:0.1:oracle:3:4", "too many"),
     ("noisy:speed=3", "no parameter"),
     ("sparse:0", ">= 1"),
     ("orakel", "did you mean"),

@@ -116,6 +116,8 @@ class Session:
         self._new_teaching = False
         self.events = []
         teaching_before = self._teaching_left > 0
+        if self.teacher is not None:
+            self.teacher.observe(view)
         if self._may_teach(bits):
             action = self.teacher.advise(view)
             self._teaching_left -= 1

@@ -81,6 +81,7 @@ class Policy:
             self.seen.append(np.array(view.bits))
         action = None
         if self.use_teacher and self.teacher is not None and self.teacher.teaches:
+            self.teacher.observe(view)
             action = self.teacher.advise(view)
         return int(self.rng.integers(self.n_actions)) if action is None else action
 
