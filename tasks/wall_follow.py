@@ -9,7 +9,8 @@ robots are counted.
 
 - Actions: forward, veer left, veer right, spin left, spin right (wheel speeds below).
 - Observation per robot: ``bits`` (the encoder's: IR levels, optionally camera
-  thirds), ``ir`` (the 8 ranges in metres) and, with the ir+camera encoder, ``camera``
+  thirds; with ``memory=turn`` two more, ``turned_left`` and ``turned_right``: which way
+  the robot's last action turned, a memory of one step), ``ir`` (the 8 ranges in metres) and, with the ir+camera encoder, ``camera``
   (its image).
 - Reward (per robot), with ``reward=progress`` (the default): at a step that ends with the side IR
   range inside the band and the robot moving forward (faster than 4 cm/s), 100 times the step's
@@ -53,6 +54,9 @@ ACTIONS = {  # name: (left, right) wheel speed
 IN_BAND_REWARD = 100.0
 FULL_STEP = SPEED * WHEEL_RADIUS * 0.1  # m: a full-speed forward step at 10 Hz (12.3 mm)
 REWARDS = ("progress", "band")
+MEMORIES = ("none", "turn")
+TURN_BITS = ("turned_left", "turned_right")  # the bits of memory=turn, after the encoder's
+_TURNS = {1: (1, 0), 3: (1, 0), 2: (0, 1), 4: (0, 1)}  # veer/spin left, veer/spin right; forward: (0, 0)
 CAMERA_DEFAULT = (64, 48)  # the camera option's default; with the ir encoder, the recorder's view
 CELL = 0.05  # m, perimeter bins
 TOUCH = 0.003  # m: a body this near a wall or another robot touches it
@@ -87,6 +91,9 @@ class WallFollow(Task):
                              "(at most the arena's start poses)"),
         "reward": OptionSpec(str, "progress", "progress: pay for distance made along the wall in the band; band: "
                              "100 at every step in the band moving forward", choices=REWARDS),
+        "memory": OptionSpec(str, "none", "none, or turn: two more bits say which way the robot's last action "
+                             "turned (left, right; neither after forward and at an episode's start)",
+                             choices=MEMORIES),
     }
     # The robot study's learner (docs/wall-following.md, chosen on seeds 0-2): a discount of 0.9
     # (at 0.7 every action that keeps moving in the band predicts within 3% of the others), 10%
@@ -114,11 +121,13 @@ class WallFollow(Task):
                  band: str = "0.015,0.06", encoder: str = "ir", thresholds: str = "0.02,0.04,0.06,0.09",
                  episode_steps: int = 300, camera: str = "64x48", noise: float = 0.05,
                  ir_sensors: str = "left,left45,front_left,front_right,right45,right", robots: int = 1,
-                 reward: str = "progress") -> None:
+                 reward: str = "progress", memory: str = "none") -> None:
         if side not in ("right", "left"):
             raise ConfigError(f"side={side!r} is invalid: use right or left")
         if reward not in REWARDS:
             raise ConfigError(f"reward={reward!r} is invalid: use {' or '.join(REWARDS)}")
+        if memory not in MEMORIES:
+            raise ConfigError(f"memory={memory!r} is invalid: use {' or '.join(MEMORIES)}")
         values = _floats(band, "band")
         if len(values) != 2 or not 0.0 <= values[0] < values[1] < IR_RANGE:
             raise ConfigError(f"band={band!r} is invalid: give low,high with 0 <= low < high < {IR_RANGE} "
@@ -164,7 +173,10 @@ class WallFollow(Task):
             raise ConfigError(f"robots={robots}: arena {self.sim.arena_name!r} has {len(self.sim.starts)} start "
                               f"poses, one per robot; use at most {len(self.sim.starts)} robots or another arena")
         self.control_dt = self.sim.control_dt
-        self.robots = tuple(Robot(f"robot{i}", self.encoder.names, tuple(ACTIONS)) for i in range(robots))
+        self.memory = memory == "turn"
+        bit_names = tuple(self.encoder.names) + (TURN_BITS if self.memory else ())
+        self.robots = tuple(Robot(f"robot{i}", bit_names, tuple(ACTIONS)) for i in range(robots))
+        self._turned = [(0, 0)] * robots
         self._wheels = tuple(ACTIONS.values())  # (left, right) per action id
         self._camera_size = size
         self._side_ir = IR_NAMES.index("ir_right" if side == "right" else "ir_left")
@@ -221,9 +233,14 @@ class WallFollow(Task):
         self._ir = irs = [sim.ir(i) for i in robots]
         if not encoder.needs_camera:
             self._image = None
-            return tuple([{"bits": encoder.encode(ir), "ir": ir} for ir in irs])
-        self._image = images = [sim.render(i) for i in robots]
-        return tuple([{"bits": encoder.encode(ir, image), "ir": ir, "camera": image} for ir, image in zip(irs, images)])
+            out = [{"bits": encoder.encode(ir), "ir": ir} for ir in irs]
+        else:
+            self._image = images = [sim.render(i) for i in robots]
+            out = [{"bits": encoder.encode(ir, image), "ir": ir, "camera": image} for ir, image in zip(irs, images)]
+        if self.memory:
+            for obs, turned in zip(out, self._turned):
+                obs["bits"] = np.concatenate([obs["bits"], np.array(turned, dtype=obs["bits"].dtype)])
+        return tuple(out)
 
     def _reset(self):
         starts = self.sim.starts
@@ -234,6 +251,7 @@ class WallFollow(Task):
         turn = math.pi if self.side == "left" else 0.0
         self.sim.reset([(starts[k][0], starts[k][1], starts[k][2] + turn) for k in chosen])
         self._reset_metrics()
+        self._turned = [(0, 0)] * self.n_robots
         return self._observe()
 
     def _step(self, actions: tuple[int, ...]):
@@ -244,6 +262,7 @@ class WallFollow(Task):
         wheels = self._wheels
         sim.step([(wheels[a][0] * jitter[2 * i], wheels[a][1] * jitter[2 * i + 1]) for i, a in enumerate(actions)])
         self.steps += 1
+        self._turned = [_TURNS.get(a, (0, 0)) for a in actions]
         observations = self._observe()
         rewards = []
         low, high = self.band

@@ -345,3 +345,31 @@ def test_a_law_the_teachers_do_not_know_is_a_clear_error():
         with pytest.raises(ConfigError, match="law='x' is unknown"):
             load_teacher(name)(task, np.random.default_rng(0), law="x")
     task.close()
+
+
+def test_memory_turn_adds_two_bits_that_say_which_way_the_last_action_turned():
+    plain = WallFollow(np.random.default_rng(3))
+    task = WallFollow(np.random.default_rng(3), memory="turn", robots=2)
+    assert task.robots[0].bit_names == WallFollow(np.random.default_rng(0)).robots[0].bit_names + (
+        "turned_left", "turned_right")
+    ts = task.reset()
+    plain_ts = plain.reset()
+    assert ts.observation[0]["bits"][-2:].tolist() == [0, 0]  # an episode starts with no turn
+    turns = {0: [0, 0], 1: [1, 0], 2: [0, 1], 3: [1, 0], 4: [0, 1]}  # forward, veer/spin left, veer/spin right
+    for step, (a, b) in enumerate([(1, 4), (3, 0), (0, 2), (2, 3), (4, 1)]):
+        ts = task.step((a, b))
+        for robot, action in ((0, a), (1, b)):
+            bits = ts.observation[robot]["bits"]
+            assert len(bits) == 26 and bits.dtype == np.uint8
+            assert bits[-2:].tolist() == turns[action], (step, robot)
+            assert bits[:-2].tolist() == task.encoder.encode(ts.observation[robot]["ir"]).tolist()
+    ts = task.reset()
+    assert ts.observation[0]["bits"][-2:].tolist() == [0, 0] and ts.observation[1]["bits"][-2:].tolist() == [0, 0]
+    # The option changes what the learner sees, not the world: the same seed drives the same episode.
+    plain_step = plain.step((3,))
+    one = WallFollow(np.random.default_rng(3), memory="turn")
+    one.reset()
+    assert np.array_equal(one.step((3,)).observation[0]["ir"], plain_step.observation[0]["ir"])
+    assert plain_ts.observation[0]["bits"].size == 24
+    with pytest.raises(ConfigError, match="memory='last'"):
+        WallFollow(np.random.default_rng(0), memory="last")
