@@ -472,3 +472,76 @@ def test_with_rule_credit_and_unbred_taught_rules_the_ga_in_taught_steps_changes
 
     assert columns(ga_in_teaching=False) == columns(ga_in_teaching=True)
     assert columns(ga_in_teaching=False, breed_taught=True) != columns(ga_in_teaching=True, breed_taught=True)
+
+
+# ---------------------------------------------------------------------------
+# taught_margin: a greedy choice keeps a taught action until the evidence says otherwise
+# ---------------------------------------------------------------------------
+
+MARGIN_INPUT = bits("1010")
+
+
+def taught_against_learned(margin: float, learned: float, learned_error: float = 20.0,
+                           taught_error: float = 5.0) -> XCS:
+    """At 1010 a taught rule advocates action 0 (prediction 900, error ``taught_error``), a
+    learned rule action 1 (``learned``, error ``learned_error``), a covering rule action 2
+    (400)."""
+    xcs = make(taught_margin=margin)
+    add(xcs, "1010", 0, prediction=900.0, error=taught_error, fitness=0.5, experience=30, origin="taught")
+    add(xcs, "1###", 1, prediction=learned, error=learned_error, fitness=0.5, experience=60)
+    add(xcs, "##1#", 2, prediction=400.0, error=1.0, fitness=0.5, experience=60)
+    return xcs
+
+
+@pytest.mark.parametrize("margin, learned, kept", [
+    (0.0, 910.0, False),  # the plain greedy choice: 910 > 900
+    (1.0, 910.0, True),  # 10 better, within the errors added (25)
+    (1.0, 930.0, False),  # 30 better: beyond them
+    (2.0, 930.0, True),  # within twice them (50)
+    (1e9, 5000.0, True),  # a large margin keeps the taught action whatever the others predict
+    (1.0, 880.0, True),  # the taught action is the best anyway
+])
+def test_a_greedy_choice_keeps_the_taught_action_unless_another_is_better_by_more_than_the_margin(
+        margin, learned, kept):
+    xcs = taught_against_learned(margin, learned)
+    want = {0} if kept else {1}
+    assert greedy_choices(xcs, MARGIN_INPUT) == want
+    assert set(xcs.greedy_actions(MARGIN_INPUT)) == want
+    assert greedy_actions(xcs, MARGIN_INPUT) == frozenset(want)  # the same-program test sees the same choice
+    # The payoff a step is updated with is still the best prediction, the taught action kept or not.
+    xcs.act(MARGIN_INPUT, explore=False)
+    assert xcs._max_pa == max(900.0, learned, 400.0)
+
+
+def test_the_margin_counts_each_actions_fitness_weighted_error():
+    xcs = taught_against_learned(1.0, 930.0, learned_error=40.0)  # 30 better, errors 45: kept
+    assert greedy_choices(xcs, MARGIN_INPUT) == {0}
+    slot = next(s for s in xcs.pop.slots() if xcs.pop.action[s] == 1)
+    add(xcs, "#0##", 1, prediction=930.0, error=0.0, fitness=4.5, experience=60)  # action 1's error: 4
+    assert abs(xcs._error_array(xcs.match_set(MARGIN_INPUT), xcs.pop.action[xcs.match_set(MARGIN_INPUT)])[1]
+               - 40.0 * 0.5 / 5.0) < 1e-9
+    assert greedy_choices(xcs, MARGIN_INPUT) == {1}  # 30 better, errors 9: it wins
+    assert xcs.pop.error[slot] == 40.0
+
+
+def test_without_a_taught_rule_in_the_match_set_the_margin_changes_nothing():
+    xcs = make(taught_margin=1e9)
+    add(xcs, "1###", 0, prediction=500.0, error=50.0, fitness=0.5)
+    add(xcs, "##1#", 1, prediction=510.0, error=50.0, fitness=0.5)
+    assert greedy_choices(xcs, MARGIN_INPUT) == {1}
+    # In explore steps the random share of actions stays random.
+    explorer = taught_against_learned(1e9, 5000.0)
+    explorer = XCS(explorer.config.replace(p_explr=1.0), n_actions=3, n_bits=4, seed=1)
+    add(explorer, "1010", 0, prediction=900.0, error=5.0, fitness=0.5, origin="taught")
+    add(explorer, "1###", 1, prediction=5000.0, error=5.0, fitness=0.5)
+    seen = set()
+    for _ in range(100):
+        seen.add(explorer.act(MARGIN_INPUT, explore=True, learn=False))
+        explorer.reward(0.0, terminal=True)
+    assert seen == {0, 1}
+
+
+def test_taught_margin_must_be_a_number_at_least_0():
+    with pytest.raises(ConfigError, match="taught_margin=-1.*>= 0"):
+        XCSConfig(taught_margin=-1)
+    assert XCSConfig().taught_margin == 0.0

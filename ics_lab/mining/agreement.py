@@ -34,13 +34,12 @@ def greedy_actions(xcs: XCS, bits: np.ndarray) -> frozenset[int] | None:
     """The actions the learner's greedy step chooses among (uniformly), without learning: the
     best of the prediction array, every tied one; where no rule matches, the coverer's
     suggestion; None where it has neither (no rule)."""
-    pa = xcs.prediction_array(bits)
-    advocated = ~np.isnan(pa)
-    if not advocated.any():
+    greedy = xcs.greedy_actions(bits)  # ties as XCS.act compares them (XCSConfig.tie_tolerance, taught_margin)
+    if not greedy:
         state, _ = xcs.encode(bits)
         suggested = xcs.coverer.suggest(xcs, state)
         return None if suggested is None else frozenset((int(suggested),))
-    return frozenset(xcs.best_actions(pa))  # ties as XCS.act compares them (XCSConfig.tie_tolerance)
+    return frozenset(greedy)
 
 
 def greedy_action(xcs: XCS, bits: np.ndarray, rng: np.random.Generator | None = None) -> int:

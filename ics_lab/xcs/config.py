@@ -22,7 +22,7 @@ TAUGHT_CREDITS = ("action_set", "rule")
 
 _NUMBERS = ("N", "beta", "alpha", "epsilon_0", "nu", "gamma", "theta_GA", "chi", "mu", "theta_del", "delta",
             "theta_sub", "P_hash", "p_I", "epsilon_I", "F_I", "p_explr", "tau", "fitness_reduction",
-            "error_reduction", "tie_tolerance")
+            "error_reduction", "tie_tolerance", "taught_margin")
 
 
 @dataclass(frozen=True)
@@ -81,6 +81,16 @@ class XCSConfig:
       rules grew from the 84 copies the teacher made to about 177 microclassifiers (22% of
       N=800) by problem 300, room and fitness the general rules needed (the teaching study
       of docs/woods2.md).
+    - ``taught_margin``: how much evidence a greedy choice needs to leave a taught action. Where
+      a taught rule matches, the greedy step takes the best action that taught rules advocate,
+      unless another action's prediction is higher by more than ``taught_margin`` times the
+      two actions' prediction errors added (each the fitness-weighted mean error of its
+      advocates, as the prediction array weighs predictions). 0 (the default) is the plain
+      greedy choice; a large value (1e9) keeps the taught action wherever a taught rule
+      matches. Only the choice changes: the payoff a step is updated with is still r + gamma
+      * the best prediction. Without it a learner leaves what it was taught on the first
+      small difference of predictions, and the states that choice leads to are ones the
+      teacher never showed (docs/wall-following.md, teaching that is kept).
     """
 
     N: int = 800  # maximum population size, in microclassifiers
@@ -118,6 +128,7 @@ class XCSConfig:
     ga_in_teaching: bool = True  # the GA runs in taught steps' action sets too
     breed_taught: bool = True  # taught rules may be GA parents
     condense_after: int = 0  # learning steps after which the GA copies without crossover or mutation (0: never)
+    taught_margin: float = 0.0  # errors by which another action must beat a taught one in a greedy choice (0: off)
 
     def __post_init__(self) -> None:
         for name in _NUMBERS:
@@ -166,6 +177,8 @@ class XCSConfig:
         check("taught_credit", self.taught_credit in TAUGHT_CREDITS, f"use one of {', '.join(TAUGHT_CREDITS)}")
         check("condense_after", isinstance(self.condense_after, int) and not isinstance(self.condense_after, bool)
               and self.condense_after >= 0, "use an integer >= 0 (learning steps; 0: never condense)")
+        check("taught_margin", self.taught_margin >= 0.0, "use a number >= 0 (0: the plain greedy choice; a large "
+              "value such as 1e9 keeps a taught action wherever a taught rule matches)")
         check("tie_tolerance", 0.0 <= self.tie_tolerance < 1.0, "use a number in [0, 1): 1e-9 treats rounding "
               "noise as ties, 0 compares exactly")
 

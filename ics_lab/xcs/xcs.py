@@ -221,7 +221,7 @@ class XCS:
             match_set = self.pop.match(words)
             actions = self.pop.action[match_set]
         pa = self._prediction_array(match_set, actions)
-        action, chosen_by = self._select_action(pa, explore)
+        action, chosen_by = self._select_action(pa, explore, match_set, actions)
         if chosen_by == "random":
             suggested = self.coverer.suggest(self, state)
             if suggested is not None and not 0 <= int(suggested) < self.n_actions:
@@ -444,7 +444,8 @@ class XCS:
         # Fitness is positive for every live classifier, so fsa > 0 exactly where an action is advocated.
         return np.divide(weighted, fsa, out=self._no_advocate.copy(), where=fsa > 0)
 
-    def _select_action(self, pa: np.ndarray, explore: bool) -> tuple[int, str]:
+    def _select_action(self, pa: np.ndarray, explore: bool, match_set: np.ndarray,
+                       actions: np.ndarray) -> tuple[int, str]:
         values = pa.tolist()  # a handful of actions: plain Python beats numpy calls here
         valid = [a for a, v in enumerate(values) if v == v]  # v != v only for NaN
         if not valid:  # nothing matches and nothing was covered: a uniformly random action
@@ -454,10 +455,41 @@ class XCS:
         self._max_pa = best_value
         if explore and self.rng.random() < self.config.p_explr:
             return valid[int(self.rng.integers(len(valid)))], "explore"
-        best = self._tied(values, valid, best_value)
+        best = self._greedy(values, valid, best_value, match_set, actions)
         if len(best) == 1:
             return best[0], "learner"
         return best[int(self.rng.integers(len(best)))], "learner"
+
+    def _greedy(self, values: list[float], valid: list[int], best_value: float, match_set: np.ndarray,
+                actions: np.ndarray) -> list[int]:
+        """The actions a greedy step chooses among: the best and its ties, or, with
+        ``config.taught_margin``, the best of the taught rules' actions unless another action
+        is better by more than the margin (XCSConfig)."""
+        best = self._tied(values, valid, best_value)
+        margin = self.config.taught_margin
+        if not margin or not match_set.size:
+            return best
+        taught = self.pop.origin[match_set] == _TAUGHT
+        if not taught.any():
+            return best
+        kept = sorted({int(a) for a in actions[taught]})
+        kept_best = self._tied(values, kept, max(values[a] for a in kept))
+        if set(best) & set(kept_best):
+            return kept_best
+        errors = self._error_array(match_set, actions)
+        other, own = best[0], kept_best[0]
+        if values[other] - values[own] <= margin * (errors[other] + errors[own]):
+            return kept_best
+        return best
+
+    def _error_array(self, match_set: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """The fitness-weighted mean prediction error per action (as the prediction array
+        weighs predictions), NaN where none advocates it."""
+        q = self.pop.params[:, match_set]
+        fitness = q[FITNESS]
+        fsa = np.bincount(actions, weights=fitness, minlength=self.n_actions)
+        weighted = np.bincount(actions, weights=q[ERROR] * fitness, minlength=self.n_actions)
+        return np.divide(weighted, fsa, out=self._no_advocate.copy(), where=fsa > 0)
 
     def _tied(self, values: list[float], valid: list[int], best_value: float) -> list[int]:
         """The actions of ``valid`` whose prediction ties with ``best_value`` (within
@@ -469,11 +501,25 @@ class XCS:
         return [a for a in valid if values[a] >= floor]
 
     def best_actions(self, pa: np.ndarray) -> list[int]:
-        """The actions a greedy step chooses among (uniformly) for the prediction array ``pa``:
-        the best, with every one that ties with it; empty where no action is advocated."""
+        """The best actions of the prediction array ``pa``, with every one that ties with it;
+        empty where no action is advocated. A greedy step chooses among these unless
+        ``config.taught_margin`` keeps a taught action (``greedy_actions``)."""
         values = pa.tolist()
         valid = [a for a, v in enumerate(values) if v == v]  # v != v only for NaN
         return self._tied(values, valid, max(values[a] for a in valid)) if valid else []
+
+    def greedy_actions(self, bits: object) -> list[int]:
+        """The actions a greedy step chooses among (uniformly) for an input, without covering or
+        learning: the best of the prediction array with its ties, or the taught action that
+        ``config.taught_margin`` keeps; empty where no rule matches."""
+        _, words = self.encode(bits)
+        match_set = self.pop.match(words)
+        actions = self.pop.action[match_set]
+        values = self._prediction_array(match_set, actions).tolist()
+        valid = [a for a, v in enumerate(values) if v == v]
+        if not valid:
+            return []
+        return self._greedy(values, valid, max(values[a] for a in valid), match_set, actions)
 
     def prediction_array(self, bits: object) -> np.ndarray:
         """The prediction array for an input, without covering or learning (NaN: no advocate)."""
