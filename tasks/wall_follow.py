@@ -99,9 +99,13 @@ class WallFollow(Task):
     # (at 0.7 every action that keeps moving in the band predicts within 3% of the others), 10%
     # random actions in explore episodes (at 30% the learner hardly meets the loops its greedy
     # policy falls into), and condensation after 80 explore episodes (24000 steps).
+    # The teaching study's (docs/wall-following.md, chosen on seeds 0-4): no GA in taught steps
+    # (its children, with a mutated action and the taught parent's prediction, outvoted the
+    # taught actions after two taught episodes), and greedy choices that keep a taught action
+    # unless another predicts more by over 3 times their errors added.
     xcs_defaults = {"N": 2000, "beta": 0.2, "gamma": 0.9, "theta_GA": 25, "epsilon_0": 3.0, "chi": 0.8,
                     "mu": 0.04, "P_hash": 0.33, "p_explr": 0.1, "doActionSetSubsumption": False,
-                    "condense_after": 24000,
+                    "condense_after": 24000, "ga_in_teaching": False, "taught_margin": 3.0,
                     "tie_tolerance": 0.0}  # exact ties: this task's figures were measured so (XCSConfig)
     # The teaching of the robot study (docs/wall-following.md): 200 teachings of up to 10 steps
     # (about 2000 of a 150-episode run's 45000 explore steps), new rules covered from the most

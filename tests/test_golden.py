@@ -28,6 +28,7 @@ file:
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import sys
@@ -253,7 +254,10 @@ def test_evaluations_and_sampled_states_are_the_old_ones(tmp_path):
 # run did not name one (the study made the task's covering "similar").
 BEFORE_STUDY = json.loads((Path(__file__).parent / "data" / "before_robot_study.json").read_text())
 OLD_LAWS = {"wall_follower": "wall_follower:law=reactive", "overseer": "overseer:law=nearest", "none": "none"}
-OLD_WALL_FOLLOW = {"task_options": {"reward": "band"}, "xcs": {"gamma": 0.7, "p_explr": 0.3, "condense_after": 0}}
+# The teaching study's changes came after, and are set back too (BEFORE_TEACHING below).
+OLD_TEACHING = {"ga_in_teaching": True, "taught_margin": 0.0}
+OLD_WALL_FOLLOW = {"task_options": {"reward": "band"},
+                   "xcs": {"gamma": 0.7, "p_explr": 0.3, "condense_after": 0, **OLD_TEACHING}}
 
 
 @pytest.mark.parametrize("name", [name for name in BEFORE_STUDY if name.startswith("wall_follow")])
@@ -271,6 +275,27 @@ def test_the_robot_studys_changes_are_switches_that_give_the_old_runs_back(name)
         if column not in ("run_id", "teacher"):
             assert _equal(values, result.columns[column]), (name, column)
     assert _same_columns(entry["population"], _population(result.xcs)), name
+
+
+# The taught wall_follow runs as the data held them before the teaching study re-took them; the
+# study's changes set back (no GA in taught steps left out, no margin for taught actions), they
+# come back bit for bit.
+BEFORE_TEACHING = json.loads((Path(__file__).parent / "data" / "before_teaching_study.json").read_text())
+
+
+@pytest.mark.parametrize("name", [name for name in BEFORE_TEACHING if name.startswith("wall_follow")])
+def test_the_teaching_studys_changes_are_switches_that_give_the_old_runs_back(name, tmp_path):
+    entry = BEFORE_TEACHING[name]
+    held = entry["spec"]
+    result = run(RunSpec(**{**held, "xcs": {**held["xcs"], **OLD_TEACHING}}), tmp_path / "r")
+    for column, values in entry["columns"].items():
+        assert _equal(values, result.columns[column]), (name, column)
+    assert _same_columns(entry["population"], _population(result.xcs)), name
+
+
+def test_the_teaching_studys_changes_set_back_give_the_old_evaluation_of_a_taught_population(tmp_path):
+    run(dataclasses.replace(WALL_RUN, xcs={**WALL_RUN.xcs, **OLD_TEACHING}), tmp_path / "c")
+    assert _same_figures(BEFORE_TEACHING["evaluate_population_wall"], _wall_figures(str(tmp_path / "c"), 2, 5))
 
 
 @pytest.mark.parametrize("name", [name for name in TAKEN_RUNS if name.startswith("woods2")])
