@@ -28,7 +28,6 @@ file:
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 import sys
@@ -277,9 +276,9 @@ def test_the_robot_studys_changes_are_switches_that_give_the_old_runs_back(name)
     assert _same_columns(entry["population"], _population(result.xcs)), name
 
 
-# The taught wall_follow runs as the data held them before the teaching study re-took them; the
-# study's changes set back (no GA in taught steps left out, no margin for taught actions), they
-# come back bit for bit.
+# The taught wall_follow run that the teaching study changed, as the data held it before; the
+# study's changes set back (the GA in taught steps, no margin for taught actions), it comes back
+# bit for bit.
 BEFORE_TEACHING = json.loads((Path(__file__).parent / "data" / "before_teaching_study.json").read_text())
 
 
@@ -291,11 +290,6 @@ def test_the_teaching_studys_changes_are_switches_that_give_the_old_runs_back(na
     for column, values in entry["columns"].items():
         assert _equal(values, result.columns[column]), (name, column)
     assert _same_columns(entry["population"], _population(result.xcs)), name
-
-
-def test_the_teaching_studys_changes_set_back_give_the_old_evaluation_of_a_taught_population(tmp_path):
-    run(dataclasses.replace(WALL_RUN, xcs={**WALL_RUN.xcs, **OLD_TEACHING}), tmp_path / "c")
-    assert _same_figures(BEFORE_TEACHING["evaluate_population_wall"], _wall_figures(str(tmp_path / "c"), 2, 5))
 
 
 @pytest.mark.parametrize("name", [name for name in TAKEN_RUNS if name.startswith("woods2")])

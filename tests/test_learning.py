@@ -35,14 +35,14 @@ def test_no_teaching_reaches_near_optimal_steps(seed):
 
 def test_taught_robot_keeps_the_wall_more_than_random_also_in_a_new_room(tmp_path):
     # The wall-following figures of docs/wall-following.md from before the robot study, seed 0: 150
-    # episode pairs in the square room, with the settings of then (the study's changes are options
-    # set back). Since the IR contact fix the taught learner beats random by more than 5x in both
+    # episode pairs in the square room, with the settings of then (the robot and teaching studies'
+    # changes are options set back). Since the IR contact fix the taught learner beats random by more than 5x in both
     # rooms but stays below its teacher (0.264 and 0.268 against 0.487 and 0.400).
     from ics_lab.populations.evaluate import evaluate
 
     spec = RunSpec("wall_follow", "wall_follower:law=reactive", seed=0, problems=150, teachings=200,
                    steps_per_teaching=10, covering="similar", task_options={"reward": "band"},
-                   xcs={"gamma": 0.7, "p_explr": 0.3, "condense_after": 0})
+                   xcs={"gamma": 0.7, "p_explr": 0.3, "condense_after": 0, "ga_in_teaching": True, "taught_margin": 0.0})
     run(spec, tmp_path)
     population = str(tmp_path / "population.npz")
     readme = {"square": (0.264, 0.487, 0.038), "lshape": (0.268, 0.400, 0.046)}  # learned, teacher, random
@@ -72,3 +72,15 @@ def test_an_untaught_robot_learns_to_follow_the_wall_on_a_held_out_seed(tmp_path
     assert round(macro / micro, 3) == 0.321
     lshape = RunSpec("wall_follow", task_options={"arena": "lshape"})
     assert round(evaluate(lshape, population, episodes=10, seed=4242)["robot0"]["progress"], 3) == 3.018
+
+
+def test_a_taught_robot_follows_the_wall_from_its_first_episodes_on_a_held_out_seed():
+    # docs/wall-following.md, teaching that is kept, seed 300: with the task's defaults (200
+    # teachings of 10 steps by the wall follower, no GA in taught steps, taught_margin 3) the
+    # taught learner's exploit episodes 1-5 make 3.131 m an episode, 1.01 of the teacher's 3.104 m
+    # (10 greedy episodes of evaluation seed 4242); every one of them makes more than 3 m, and the
+    # teacher drove all 1500 explore steps before them.
+    columns = run(RunSpec("wall_follow", "wall_follower", seed=300, problems=5)).columns
+    progress = [p for p, mode in zip(columns["progress"], columns["mode"]) if mode == "exploit"]
+    assert round(sum(progress) / 5, 3) == 3.131 and min(progress) > 3.0
+    assert columns["taught_steps"][-1] == 1500  # the teacher drove every explore step of episodes 1-5
