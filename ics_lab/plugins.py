@@ -328,19 +328,27 @@ def parse_teacher(text: str) -> TeacherSpec:
     (wrappers compose so, to any depth)."""
     text = text.strip()
     head, slash, rest = text.partition("/")
-    if slash and load_teacher(head.split(":", 1)[0].strip()).wraps:
+    first = head.split(":", 1)[0].strip()
+    if slash and "base=" not in head and load_teacher(first).wraps:  # after base=, a / is the base's own
         spec = parse_teacher(head)
-        if "base" in spec.params:
-            raise ConfigError(f"teacher {text!r}: {head!r} names its base twice (base= and /): give it once, "
-                              "e.g. noisy:0.1/wall_follower")
         if not rest.strip():
             raise ConfigError(f"teacher {text!r} ends with /: name the teacher {head!r} wraps, "
                               "e.g. noisy:0.1/wall_follower")
         return TeacherSpec(text, spec.name, {**spec.params, "base": rest.strip()})
+    if slash and ":" not in head:  # a teacher's bare name, then / and more: it must be a wrapper
+        load_teacher(first)  # an unknown name says so
+        wrappers = ", ".join(name for name, cls in teachers().items() if cls.wraps)
+        raise ConfigError(f"teacher {text!r}: {first} wraps no teacher, so nothing may follow it after /; "
+                          f"the wrappers are {wrappers} (e.g. noisy:0.1/{first})")
     name, *parts = text.split(":")
     cls = load_teacher(name)
     names = list(cls.params)
     params: dict[str, Any] = {}
+    if cls.wraps:  # a wrapper's base= takes the rest of the text, colons and all: base=sparse:3
+        at = next((i for i, part in enumerate(parts) if part.strip().startswith("base=")), None)
+        if at is not None:
+            params["base"] = ":".join(parts[at:]).strip()[len("base="):].strip()
+            parts = parts[:at]
     for position, part in enumerate(parts):
         if "=" in part:
             key, value = split_pair(part, f"teacher {text!r}:", "noisy:rate=0.2")

@@ -59,7 +59,7 @@ class Teacher(abc.ABC):
 
     name: ClassVar[str]
     summary: ClassVar[str] = ""
-    sees: ClassVar[str] = "sensors"  # wrappers (noisy, sparse) take their base's at construction
+    sees: ClassVar[str] = "sensors"  # wrappers (noisy, sparse, ...) take their base's at construction
     wraps: ClassVar[bool] = False  # True for teachers that wrap another one
     params: ClassVar[dict[str, OptionSpec]] = {}
     teaches: ClassVar[bool] = True  # False for the teacher that never says anything

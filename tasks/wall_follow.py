@@ -10,8 +10,8 @@ robots are counted.
 - Actions: forward, veer left, veer right, spin left, spin right (wheel speeds below).
 - Observation per robot: ``bits`` (the encoder's: IR levels, optionally camera
   thirds; with ``memory=turn`` two more, ``turned_left`` and ``turned_right``: which way
-  the robot's last action turned, a memory of one step), ``ir`` (the 8 ranges in metres) and, with the ir+camera encoder, ``camera``
-  (its image).
+  the robot's last action turned, a memory of one step), ``ir`` (the 8 ranges in metres)
+  and, with the ir+camera encoder, ``camera`` (its image).
 - Reward (per robot), with ``reward=progress`` (the default): at a step that ends with the side IR
   range inside the band and the robot moving forward (faster than 4 cm/s), 100 times the step's
   progress along the wall (the ``progress`` metric below) over the distance a full-speed step
@@ -51,12 +51,14 @@ ACTIONS = {  # name: (left, right) wheel speed
     "spin_left": (-0.5 * SPEED, 0.5 * SPEED),
     "spin_right": (0.5 * SPEED, -0.5 * SPEED),
 }
+# The bits of memory=turn for each action id: (turned left, turned right); forward neither.
+_TURNS = {i: (int(name.endswith("_left")), int(name.endswith("_right"))) for i, name in enumerate(ACTIONS)}
 IN_BAND_REWARD = 100.0
 FULL_STEP = SPEED * WHEEL_RADIUS * 0.1  # m: a full-speed forward step at 10 Hz (12.3 mm)
 REWARDS = ("progress", "band")
 MEMORIES = ("none", "turn")
 TURN_BITS = ("turned_left", "turned_right")  # the bits of memory=turn, after the encoder's
-_TURNS = {1: (1, 0), 3: (1, 0), 2: (0, 1), 4: (0, 1)}  # veer/spin left, veer/spin right; forward: (0, 0)
+
 CAMERA_DEFAULT = (64, 48)  # the camera option's default; with the ir encoder, the recorder's view
 CELL = 0.05  # m, perimeter bins
 TOUCH = 0.003  # m: a body this near a wall or another robot touches it

@@ -31,14 +31,16 @@ if TYPE_CHECKING:
 _OWN_STREAM = 0x7EAC4E5  # marks the spawn key of a wrapper's own stream (see own_stream)
 
 
-def own_stream(rng: np.random.Generator, seed: int) -> np.random.Generator:
-    """A stream for ``seed`` alone, derived from the seed sequence ``rng`` was made from (not
-    from its draws): the same for the same run and seed, whatever else draws from ``rng``."""
-    sequence = rng.bit_generator.seed_seq
-    if not isinstance(sequence, np.random.SeedSequence):  # a generator made without one
-        return np.random.default_rng([_OWN_STREAM, seed])
+def own_stream(rng: np.random.Generator, seed: int, robot: int = 0) -> np.random.Generator:
+    """A stream for ``seed`` (and the robot) alone, derived from the seed sequence ``rng`` was
+    made from (not from its draws): the same for the same run, robot and seed, whatever else
+    draws from ``rng``."""
+    sequence = getattr(rng.bit_generator, "seed_seq", None)
+    if not isinstance(sequence, np.random.SeedSequence):
+        raise ConfigError("a wrapper's seed= needs the run's random generator to come from a seed sequence "
+                          "(numpy.random.default_rng(seed)); this one does not: leave seed= out")
     return np.random.default_rng(np.random.SeedSequence(
-        sequence.entropy, spawn_key=(*sequence.spawn_key, _OWN_STREAM, seed)))
+        sequence.entropy, spawn_key=(*sequence.spawn_key, _OWN_STREAM, robot, seed)))
 
 
 _BASE = OptionSpec(str, None, "the teacher to wrap (a wrapper chain too); default: the task's scripted teacher")
@@ -58,9 +60,22 @@ class _Wrapper(Teacher):
         if seed is not None:
             if seed < 0:
                 raise ConfigError(f"teacher {self.name}: seed={seed} is invalid; use an integer >= 0")
-            self.rng = own_stream(rng, seed)
+            self.rng = own_stream(rng, seed, robot)
         self.inner = self._make_base(task, rng, self.base, robot)
         self.sees = self.inner.sees  # what the base sees, the wrapper sees
+        if seed is not None and seed in self.chain_seeds(self.inner):
+            raise ConfigError(f"teacher {self.spec or self.name}: seed={seed} is given to two wrappers of one chain, "
+                              "which would draw the same numbers: give each its own seed")
+
+    @staticmethod
+    def chain_seeds(teacher: Teacher) -> list[int]:
+        """The seeds of a chain's wrappers, from ``teacher`` inwards."""
+        seeds = []
+        while isinstance(teacher, _Wrapper):
+            if getattr(teacher, "seed", None) is not None:
+                seeds.append(teacher.seed)
+            teacher = teacher.inner
+        return seeds
 
     def check(self) -> None:
         """Raise ConfigError for parameters out of range."""
@@ -179,9 +194,9 @@ class Delayed(_Wrapper):
         dt = float(self.task.control_dt)
         self.steps = math.floor(self.delay / dt + 0.5 + 1e-9)  # half a step up, whatever the rounding of /
         if self.delay > 0 and self.steps == 0:
-            raise ConfigError(f"teacher delayed: delay={self.delay} s is less than half of task "
-                              f"{self.task.name!r}'s {dt:g} s control step, so it would not delay at all: "
-                              f"give at least {dt / 2:g} s, or delay=0")
+            raise ConfigError(f"teacher delayed: delay={self.delay} s is less than half of the {dt:g} s control "
+                              f"step of task {self.task.name}, so it would not delay at all: give at least "
+                              f"{dt / 2:g} s, or delay=0")
 
     def reset(self) -> None:
         self._views.clear()
@@ -204,7 +219,8 @@ class PersonLike(_Wrapper):
     """A scripted teacher made to behave like a person: its advice comes ``delay`` seconds late
     (``delayed``), answers each request with probability ``answers`` (``sparse:share``) and
     is wrong with probability ``wrong`` (``noisy``): ``noisy:WRONG:seed=1/sparse:share=ANSWERS:
-    seed=2/delayed:DELAY/BASE``, each part with a random stream of its own."""
+    seed=2/delayed:DELAY/BASE``, each part with a random stream of its own (so a chain inside
+    its base may not use seeds 1 and 2)."""
 
     name = "person_like"
     summary = "a teacher (default: the task's scripted one) late, answering a share of requests, sometimes wrong"
@@ -215,14 +231,26 @@ class PersonLike(_Wrapper):
         "base": _BASE,
     }
 
+    def check(self) -> None:
+        for key in ("answers", "wrong"):
+            if not 0.0 <= getattr(self, key) <= 1.0:
+                raise ConfigError(f"teacher person_like: {key}={getattr(self, key)} is out of range; use a "
+                                  "probability in 0..1")
+        if not (math.isfinite(self.delay) and self.delay >= 0.0):
+            raise ConfigError(f"teacher person_like: delay={self.delay} is invalid; use seconds >= 0")
+        dt = float(self.task.control_dt)
+        if self.delay > 0 and math.floor(self.delay / dt + 0.5 + 1e-9) == 0:
+            raise ConfigError(f"teacher person_like: delay={self.delay} s is less than half of the {dt:g} s control "
+                              f"step of task {self.task.name}, so it would not delay at all: give "
+                              f"person_like:delay= at least {dt / 2:g} s, or person_like:delay=0")
+
     def _make_base(self, task: Task, rng: np.random.Generator, name: str | None, robot: int) -> Teacher:
         chain = (f"noisy:rate={self.wrong}:seed=1/sparse:share={self.answers}:seed=2/"
                  f"delayed:delay={self.delay}/{name or task.default_teacher}")
         try:
             return super()._make_base(task, rng, chain, robot)
-        except ConfigError as exc:  # name the teacher the person asked for, and its parameter
-            raise ConfigError(f"teacher person_like ({chain}): {exc}".replace(
-                "give at least", "give person_like:delay= at least")) from None
+        except ConfigError as exc:  # say which teacher the person asked for
+            raise ConfigError(f"teacher person_like: {exc}") from None
 
     def advise(self, view: View) -> int | None:
         return self.inner.advise(view)

@@ -70,6 +70,12 @@ class ReplayTeacher(Teacher):
                                   f"({', '.join(recorded.bit_names[:3])}, ...) than {me.name}'s "
                                   f"{me.n_bits}, and they cannot be made again from its readings (only IR "
                                   "encoders can): replay it with the encoder options it was taught with")
+            if list(encoder.names) != list(me.bit_names):  # bits the readings do not give (memory=turn)
+                extra = [n for n in me.bit_names if n not in encoder.names]
+                raise ConfigError(f"{where}: it was taught with {len(recorded.bit_names)} condition bits, and "
+                                  f"{me.name}'s {me.n_bits} include {', '.join(extra) or 'others'}, which its "
+                                  "readings do not give: replay it with the task options it was taught with "
+                                  "(memory=none, say)")
             encode = encoder.encode
         counts: dict[bytes, dict[int, int]] = {}
         first: dict[bytes, dict[int, int]] = {}

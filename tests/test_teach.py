@@ -520,6 +520,20 @@ def test_replay_re_encodes_the_readings_for_other_ir_thresholds(tmp_path):
         task.close()
 
 
+def test_replay_refuses_a_robot_with_bits_its_readings_do_not_give(tmp_path):
+    """memory=turn adds bits that a session's IR readings cannot make again: an error, not a
+    teacher that silently never answers."""
+    result, _, _ = teach_with(tmp_path, FakeTerminal(zigzag), episodes=1, options={"episode_steps": 60})
+    from ics_lab.plugins import load_task
+
+    task = load_task("wall_follow")(np.random.default_rng(0), episode_steps=60, memory="turn")
+    try:
+        with pytest.raises(ConfigError, match="turned_left, turned_right.*memory=none"):
+            parse_teacher(f"replay:{result.session_file}").build(task, np.random.default_rng(0))
+    finally:
+        task.close()
+
+
 def test_a_session_replayed_with_the_same_seed_gives_the_same_learner(tmp_path):
     result, _, _ = teach_with(tmp_path, FakeTerminal(zigzag), episodes=1, options={"episode_steps": 60})
     teacher = f"replay:{result.session_file}"

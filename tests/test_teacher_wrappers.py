@@ -20,6 +20,14 @@ def wall():
     task.close()
 
 
+class _Seedless(np.random.PCG64):
+    """A bit generator without a seed sequence, as one restored from a saved state may be."""
+
+    @property
+    def seed_seq(self):
+        return None
+
+
 def _views(task, n, seed=0):
     """n views of a wall_follow episode driven by random actions."""
     rng = np.random.default_rng(seed)
@@ -56,6 +64,23 @@ def test_a_chain_of_wrappers_is_the_same_teacher_as_the_base_parameters_nested(w
         t = t.inner
     assert kinds + [t.name] == ["noisy", "sparse", "delayed", "wall_follower"]
     assert three.sees == "sensors"
+    # base= takes the rest of the spec, colons and all: a base with parameters of its own.
+    assert parse_teacher("noisy:0.1:base=sparse:3").params == {"rate": 0.1, "base": "sparse:3"}
+    assert parse_teacher("noisy:rate=0.1:base=replay:runs/a/teaching.jsonl").params["base"] == \
+        "replay:runs/a/teaching.jsonl"
+    nested = parse_teacher("noisy:0.1:base=sparse:3").build(wall, np.random.default_rng(4))
+    assert nested.inner.name == "sparse" and nested.inner.every == 3 and nested.seed is None
+
+
+def test_chains_teach_robots_in_multi_robot_specs():
+    from ics_lab.plugins import parse_teachers
+
+    specs = parse_teachers("noisy:0.1/wall_follower+delayed:0.4/wall_follower:law=reactive", ["robot0", "robot1"])
+    assert [(s.name, s.params) for s in specs] == [
+        ("noisy", {"rate": 0.1, "base": "wall_follower"}),
+        ("delayed", {"delay": 0.4, "base": "wall_follower:law=reactive"})]
+    named = parse_teachers("robot1=person_like/wall_follower,robot0=none", ["robot0", "robot1"])
+    assert [s.name for s in named] == ["none", "person_like"] and named[1].params == {"base": "wall_follower"}
 
 
 def test_a_delayed_teacher_answers_for_the_view_it_saw_that_many_control_steps_ago(wall):
@@ -75,16 +100,21 @@ def test_a_delayed_teacher_answers_for_the_view_it_saw_that_many_control_steps_a
 
 
 @pytest.mark.parametrize("spec, fix", [
-    ("delayed:0.01", "less than half of task 'wall_follow''s 0.1 s control step"),
+    ("delayed:0.01", "less than half of the 0.1 s control step of task wall_follow"),
     ("delayed:-0.1", "use seconds >= 0"),
     ("delayed:0.3/overseer", "sees the world"),
     ("noisy:0.1/", "ends with /"),
-    ("noisy:0.1:base=overseer/wall_follower", "names its base twice"),
+    ("noisy:0.1:base=overseer/wall_follower", "overseer wraps no teacher"),
+    ("wall_follower/noisy:0.1", "wall_follower wraps no teacher.*noisy:0.1/wall_follower"),
     ("sparse:every=3:share=0.3", "give one"),
     ("sparse:share=1.5", "out of range"),
     ("noisy:0.2:seed=-2", "seed=-2 is invalid"),
     ("person_like:answers=2", "out of range"),
     ("noisy:0.1/none", "never teaches"),
+    ("noisy:0.1:seed=4/sparse:share=0.5:seed=4", "seed=4 is given to two wrappers"),
+    ("person_like/noisy:0.2:seed=1/wall_follower", "seed=1 is given to two wrappers"),
+    ("person_like:wrong=2", "person_like: wrong=2.0 is out of range"),
+    ("person_like:delay=0.01", "give person_like:delay= at least 0.05 s"),
 ])
 def test_wrong_wrapper_specs_are_errors_that_say_what_to_give(wall, spec, fix):
     with pytest.raises(ConfigError, match=fix.replace("(", r"\(")):
@@ -108,11 +138,11 @@ def test_sparse_with_a_share_answers_that_share_of_requests(wall):
 def test_a_wrapper_with_a_seed_of_its_own_draws_the_same_whatever_else_draws(wall):
     views = _views(wall, 300)
     # The inner wrapper draws from the run's stream; the outer one, with its own seed, does not
-    # see those draws: its errors fall on the same requests for either inner rate.
-    def wrong_requests(inner_rate):
+    # see those draws: it leaves the same requests unanswered for either inner rate.
+    def unanswered(inner_rate):
         outer = parse_teacher(f"sparse:share=0.5:seed=3/noisy:{inner_rate}").build(wall, np.random.default_rng(8))
         return [a is None for a in _advice(outer, views)]
-    assert wrong_requests(0.1) == wrong_requests(0.6)
+    assert unanswered(0.1) == unanswered(0.6)
     # Without its own seed, the two share one stream, and the inner draws move the outer ones.
     def shared(inner_rate):
         outer = parse_teacher(f"sparse:share=0.5/noisy:{inner_rate}").build(wall, np.random.default_rng(8))
@@ -125,6 +155,9 @@ def test_a_wrapper_with_a_seed_of_its_own_draws_the_same_whatever_else_draws(wal
     assert np.array_equal(own_stream(rng, 3).random(4), first)
     assert not np.array_equal(own_stream(rng, 4).random(4), first)
     assert not np.array_equal(own_stream(np.random.default_rng(9), 3).random(4), first)
+    assert not np.array_equal(own_stream(rng, 3, robot=1).random(4), first)  # each robot its own
+    with pytest.raises(ConfigError, match="seed sequence"):
+        own_stream(np.random.Generator(np.random.MT19937()).__class__(_Seedless()), 3)
 
 
 def test_person_like_is_late_answers_a_share_and_errs(wall):

@@ -521,7 +521,16 @@ def test_the_margin_counts_each_actions_fitness_weighted_error():
     assert abs(xcs._error_array(xcs.match_set(MARGIN_INPUT), xcs.pop.action[xcs.match_set(MARGIN_INPUT)])[1]
                - 40.0 * 0.5 / 5.0) < 1e-9
     assert greedy_choices(xcs, MARGIN_INPUT) == {1}  # 30 better, errors 9: it wins
-    assert xcs.pop.error[slot] == 40.0
+    assert slot in xcs.match_set(MARGIN_INPUT)  # the less sure rule of action 1 is still there
+
+
+def test_of_actions_tied_for_the_best_the_surest_decides_whatever_their_order():
+    for first, second in ((1, 2), (2, 1)):
+        xcs = make(taught_margin=1.0)
+        add(xcs, "1010", 0, prediction=900.0, error=5.0, fitness=0.5, origin="taught")
+        add(xcs, "1###", first, prediction=930.0, error=40.0, fitness=0.5)  # 30 better, errors 45: not enough
+        add(xcs, "##1#", second, prediction=930.0, error=4.0, fitness=0.5)  # 30 better, errors 9: enough
+        assert greedy_choices(xcs, MARGIN_INPUT) == {1, 2}, (first, second)
 
 
 def test_without_a_taught_rule_in_the_match_set_the_margin_changes_nothing():

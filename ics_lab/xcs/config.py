@@ -85,7 +85,8 @@ class XCSConfig:
       a taught rule matches, the greedy step takes the best action that taught rules advocate,
       unless another action's prediction is higher by more than ``taught_margin`` times the
       two actions' prediction errors added (each the fitness-weighted mean error of its
-      advocates, as the prediction array weighs predictions). 0 (the default) is the plain
+      advocates, as the prediction array weighs predictions; of tied actions, the smallest).
+      Where a taught action ties with the best, the taught one is taken. 0 (the default) is the plain
       greedy choice; a large value (1e9) keeps the taught action wherever a taught rule
       matches. Only the choice changes: the payoff a step is updated with is still r + gamma
       * the best prediction. Without it a learner leaves what it was taught on the first

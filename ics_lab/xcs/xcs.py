@@ -477,8 +477,9 @@ class XCS:
         if set(best) & set(kept_best):
             return kept_best
         errors = self._error_array(match_set, actions)
-        other, own = best[0], kept_best[0]
-        if values[other] - values[own] <= margin * (errors[other] + errors[own]):
+        own = kept_best[0]
+        least = min(errors[b] for b in best)  # the tied best actions predict alike: the surest of them
+        if values[best[0]] - values[own] <= margin * (least + min(errors[a] for a in kept_best)):
             return kept_best
         return best
 
