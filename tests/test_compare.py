@@ -492,7 +492,8 @@ def test_progress_line_names_done_running_left(tmp_path):
 @pytest.mark.parametrize("args, needle", [
     (["--teachers", "none,orakle"], "unknown teacher 'orakle'"),
     (["--teachers", "none,noisy:abc"], "noisy:abc"),
-    (["--teachers", "noisy:0.2:base=none:x=1"], "noisy has no parameter 'x'; it takes rate, base"),
+    (["--teachers", "noisy:0.2:x=1:base=oracle"], "noisy has no parameter 'x'; it takes rate, base, seed"),
+    (["--teachers", "noisy:0.2:base=none:x=1"], "none has no parameter 'x'; it takes none"),  # base= takes the rest
     (["--teachers", ","], "--teachers is empty"),
     (["--teachers", "none,oracle,none"], "--teachers names none more than once"),
     (["--teachers", "none", "--seeds", "0"], "--seeds '0' is invalid"),
