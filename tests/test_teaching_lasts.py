@@ -554,3 +554,68 @@ def test_taught_margin_must_be_a_number_at_least_0():
     with pytest.raises(ConfigError, match="taught_margin=-1.*>= 0"):
         XCSConfig(taught_margin=-1)
     assert XCSConfig().taught_margin == 0.0
+
+
+# ---------------------------------------------------------------------------
+# taught_floor: deletion leaves a taught rule its last copies
+# ---------------------------------------------------------------------------
+
+
+def crowded_taught_copies(seed: int, floor: int, copies: int = 12, rounds: int = 300) -> tuple[int, XCS]:
+    """A learner of N=20 taught one state ``copies`` times, then covering many other inputs
+    (never the taught one): (the taught rule's numerosity left, 0 if it is gone; learner)."""
+    xcs = make(n_bits=N_BITS, n_actions=2, seed=seed, N=20, taught_floor=floor)
+    for _ in range(copies):
+        slot = xcs.teach(state_bits(PROTECTED_STATE), 0)
+        xcs.reward(0.0, terminal=True)
+    taught_id = int(xcs.pop.id[slot])
+    assert xcs.pop.numerosity[slot] == copies
+    rng = np.random.default_rng(2000 + seed)
+    for _ in range(rounds):
+        state = int(rng.integers(1 << N_BITS))
+        if state == PROTECTED_STATE:
+            continue
+        xcs.act(state_bits(state), explore=True)
+        xcs.reward(float(rng.choice([0.0, 1000.0])), terminal=True)
+    assert xcs.pop.micro_size <= xcs.config.N
+    xcs.pop.check()
+    alive = bool(xcs.pop.alive[slot] and xcs.pop.id[slot] == taught_id)
+    return (int(xcs.pop.numerosity[slot]) if alive else 0), xcs
+
+
+def test_taught_floor_is_off_by_default_and_taught_copies_go_like_any():
+    assert XCSConfig().taught_floor == 0
+    assert not all(crowded_taught_copies(seed, floor=0)[0] for seed in range(5))
+
+
+@pytest.mark.parametrize("floor", [1, 3])
+def test_deletion_takes_taught_copies_down_to_the_floor_and_no_further(floor):
+    for seed in range(5):
+        left, _ = crowded_taught_copies(seed, floor=floor)
+        assert left == floor, seed  # the copies above the floor went; the floor stayed
+
+
+def test_the_floor_is_for_taught_rules_only():
+    # A full population of covering rules at the floor's numerosity is deleted from as usual;
+    # when only the floor's taught copies have a vote of zero, deletion still finds others.
+    xcs = make(n_bits=N_BITS, n_actions=2, seed=0, N=20, taught_floor=1)
+    taught = add(xcs, "1" * N_BITS, 0, origin="taught")
+    for k in range(30):
+        add(xcs, format(k, f"0{N_BITS}b"), 1)
+    xcs.pop.action_set_size[:] = 0.0  # every vote zero: the uniform choice must spare the floor too
+    xcs._delete_until_full()
+    assert xcs.pop.micro_size == 20 and xcs.pop.alive[taught]
+
+
+def test_a_population_of_floor_copies_alone_is_still_kept_to_n():
+    xcs = make(n_bits=N_BITS, n_actions=2, seed=0, N=5, taught_floor=1)
+    for k in range(8):
+        add(xcs, format(k, f"0{N_BITS}b"), 0, origin="taught")
+    xcs._delete_until_full()
+    assert xcs.pop.micro_size == 5
+
+
+@pytest.mark.parametrize("value", [-1, 1.5, True, "1"])
+def test_taught_floor_must_be_an_integer_at_least_0(value):
+    with pytest.raises(ConfigError, match="taught_floor"):
+        XCSConfig(taught_floor=value)

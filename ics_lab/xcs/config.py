@@ -22,7 +22,7 @@ TAUGHT_CREDITS = ("action_set", "rule")
 
 _NUMBERS = ("N", "beta", "alpha", "epsilon_0", "nu", "gamma", "theta_GA", "chi", "mu", "theta_del", "delta",
             "theta_sub", "P_hash", "p_I", "epsilon_I", "F_I", "p_explr", "tau", "fitness_reduction",
-            "error_reduction", "tie_tolerance", "taught_margin")
+            "error_reduction", "tie_tolerance", "taught_margin", "taught_floor")
 
 
 @dataclass(frozen=True)
@@ -92,6 +92,14 @@ class XCSConfig:
       * the best prediction. Without it a learner leaves what it was taught on the first
       small difference of predictions, and the states that choice leads to are ones the
       teacher never showed (docs/wall-following.md, teaching that is kept).
+    - ``taught_floor``: copies of a taught rule that deletion leaves. 0 (the default) deletes
+      taught copies like any; 1 keeps a taught rule's last copy, so that the teacher's advice
+      for its state stays for ``taught_margin`` to weigh against the learner's own evidence.
+      A rule of the learner's may still subsume it (an accurate, experienced, more general
+      rule of the same action). Deletion weighs numerosity: without a floor the copies a
+      teacher made go first once the learner's own rules fill the population, and where a
+      state's last taught copy goes the learner's predictions choose there again, from the
+      few updates the taught action left them (docs/wall-following.md).
     """
 
     N: int = 800  # maximum population size, in microclassifiers
@@ -130,6 +138,7 @@ class XCSConfig:
     breed_taught: bool = True  # taught rules may be GA parents
     condense_after: int = 0  # learning steps after which the GA copies without crossover or mutation (0: never)
     taught_margin: float = 0.0  # errors by which another action must beat a taught one in a greedy choice (0: off)
+    taught_floor: int = 0  # copies of a taught rule deletion leaves (0: deleted as any rule; 1: its last copy kept)
 
     def __post_init__(self) -> None:
         for name in _NUMBERS:
@@ -180,6 +189,8 @@ class XCSConfig:
               and self.condense_after >= 0, "use an integer >= 0 (learning steps; 0: never condense)")
         check("taught_margin", self.taught_margin >= 0.0, "use a number >= 0 (0: the plain greedy choice; a large "
               "value such as 1e9 keeps a taught action wherever a taught rule matches)")
+        check("taught_floor", isinstance(self.taught_floor, int) and self.taught_floor >= 0,
+              "use an integer >= 0 (copies of a taught rule that deletion leaves; 0: deleted as any rule)")
         check("tie_tolerance", 0.0 <= self.tie_tolerance < 1.0, "use a number in [0, 1): 1e-9 treats rounding "
               "noise as ties, 0 compares exactly")
 

@@ -761,9 +761,16 @@ class XCS:
                 vote[weak] *= mean_fitness * numerosity[weak] / np.maximum(fitness[weak], 1e-300)
             if cfg.protect_taught:  # taught rules stay until deletion may judge their fitness
                 vote[(pop.origin == _TAUGHT) & (pop.experience <= cfg.theta_del)] = 0.0
+            floor = None
+            if cfg.taught_floor:  # a taught rule keeps its last taught_floor copies
+                floor = (pop.origin == _TAUGHT) & (numerosity <= cfg.taught_floor)
+                vote[floor] = 0.0
             cum = np.cumsum(vote, out=vote)
             if cum[-1] <= 0.0:  # every vote is zero (no action set seen yet): uniform over microclassifiers
-                cum = np.cumsum(numerosity.astype(float))
+                weights = numerosity.astype(float)
+                if floor is not None and weights[~floor].sum() > 0.0:  # but for the floor, while others remain
+                    weights[floor] = 0.0
+                cum = np.cumsum(weights)
             choice = self.rng.random() * cum[-1]
             slot = int(np.searchsorted(cum, choice, side="right"))
             pop.add_numerosity(slot, -1)
