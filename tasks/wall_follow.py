@@ -104,10 +104,12 @@ class WallFollow(Task):
     # The teaching study's (docs/wall-following.md, chosen on seeds 0-4): no GA in taught steps
     # (its children, with a mutated action and the taught parent's prediction, outvoted the
     # taught actions after two taught episodes), and greedy choices that keep a taught action
-    # unless another predicts more by over 3 times their errors added.
+    # unless another predicts more by over 3 times their errors added; and taught rules' last copies
+    # kept by deletion (without them the learner's own rules took over a state at a time, from
+    # few updates, and fell behind the untaught learner around episode 100).
     xcs_defaults = {"N": 2000, "beta": 0.2, "gamma": 0.9, "theta_GA": 25, "epsilon_0": 3.0, "chi": 0.8,
                     "mu": 0.04, "P_hash": 0.33, "p_explr": 0.1, "doActionSetSubsumption": False,
-                    "condense_after": 24000, "ga_in_teaching": False, "taught_margin": 3.0,
+                    "condense_after": 24000, "ga_in_teaching": False, "taught_margin": 3.0, "taught_floor": 1,
                     "tie_tolerance": 0.0}  # exact ties: this task's figures were measured so (XCSConfig)
     # The teaching of the robot study (docs/wall-following.md): 200 teachings of up to 10 steps
     # (about 2000 of a 150-episode run's 45000 explore steps), new rules covered from the most

@@ -254,7 +254,7 @@ def test_evaluations_and_sampled_states_are_the_old_ones(tmp_path):
 BEFORE_STUDY = json.loads((Path(__file__).parent / "data" / "before_robot_study.json").read_text())
 OLD_LAWS = {"wall_follower": "wall_follower:law=reactive", "overseer": "overseer:law=nearest", "none": "none"}
 # The teaching study's changes came after, and are set back too (BEFORE_TEACHING below).
-OLD_TEACHING = {"ga_in_teaching": True, "taught_margin": 0.0}
+OLD_TEACHING = {"ga_in_teaching": True, "taught_margin": 0.0, "taught_floor": 0}
 OLD_WALL_FOLLOW = {"task_options": {"reward": "band"},
                    "xcs": {"gamma": 0.7, "p_explr": 0.3, "condense_after": 0, **OLD_TEACHING}}
 

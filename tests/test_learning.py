@@ -42,7 +42,8 @@ def test_taught_robot_keeps_the_wall_more_than_random_also_in_a_new_room(tmp_pat
 
     spec = RunSpec("wall_follow", "wall_follower:law=reactive", seed=0, problems=150, teachings=200,
                    steps_per_teaching=10, covering="similar", task_options={"reward": "band"},
-                   xcs={"gamma": 0.7, "p_explr": 0.3, "condense_after": 0, "ga_in_teaching": True, "taught_margin": 0.0})
+                   xcs={"gamma": 0.7, "p_explr": 0.3, "condense_after": 0, "ga_in_teaching": True, "taught_margin": 0.0,
+                        "taught_floor": 0})
     run(spec, tmp_path)
     population = str(tmp_path / "population.npz")
     readme = {"square": (0.264, 0.487, 0.038), "lshape": (0.268, 0.400, 0.046)}  # learned, teacher, random
