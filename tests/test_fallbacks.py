@@ -310,6 +310,38 @@ def test_a_state_without_a_rule_agrees_only_with_one_without_a_rule():
     assert agreement_matrix([a, b, c], states).tolist() == [[1.0, 1.0, 0.5], [1.0, 1.0, 0.5], [0.5, 0.5, 1.0]]
 
 
+def test_agreement_with_a_teacher_is_on_the_states_it_advised_when_it_drove(tmp_path, capsys):
+    # A converged Woods2 population does what the oracle does; one of two problems does not. The
+    # command prints what agree_with_teacher computes, on the states the oracle met and advised.
+    from pathlib import Path
+
+    from ics_lab import cli
+    from ics_lab.mining.agreement import agreement_with_actions
+    from ics_lab.populations.evaluate import advice_met, agree_with_teacher
+    from ics_lab.store.populations import load_population
+
+    converged = str(Path(__file__).parent / "data" / "woods2_converged")
+    young = tmp_path / "young"
+    assert cli.main(["run", "woods2", "--problems", "2", "--quiet", "--out", str(young)]) == 0
+    spec = RunSpec("woods2")
+    found = agree_with_teacher(spec, [converged, str(young)], "oracle", episodes=20)
+    states, advice = advice_met(spec, "oracle", episodes=20)
+    assert found.n_states == len(states) == len(advice) > 20 and found.n_distinct <= found.n_states
+    assert found.agreement == (agreement_with_actions(load_population(converged), states, advice),
+                               agreement_with_actions(load_population(young), states, advice))
+    assert found.agreement[0] > 0.75 and found.agreement[1] < 0.5  # 0.83 (ties of optimal moves) and 0.32
+    capsys.readouterr()
+    assert cli.main(["agree", "woods2", converged, str(young), "--teacher", "oracle", "--episodes", "20"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith(f"agreement with oracle's advice on the {found.n_states} steps it advised")
+    assert [line.split()[-1] for line in lines[2:4]] == [f"{v:.2f}" for v in found.agreement]
+    assert "agreement of greedy actions" in lines[5]  # two populations: their matrix follows
+    for argv, needle in [(["--teacher", "none"], "gave no advice"), (["--teacher", converged], "is not a teacher"),
+                         (["--teacher", "orakle"], "orakle")]:
+        assert cli.main(["agree", "woods2", converged, *argv]) == 2
+        assert needle in capsys.readouterr().err
+
+
 # -- GA deletion: after both children (default) or after each (Butz & Wilson) -----------------
 
 

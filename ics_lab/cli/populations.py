@@ -70,8 +70,18 @@ def add_snapshots(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_agree(args: argparse.Namespace) -> int:
-    from ics_lab.populations.evaluate import compare_populations
+    from ics_lab.populations.evaluate import agree_with_teacher, compare_populations
 
+    if args.teacher is not None:
+        found = agree_with_teacher(task_spec(args, args.task), args.populations, args.teacher,
+                                   episodes=args.episodes, robot=args.robot)
+        print(f"agreement with {found.teacher}'s advice on the {found.n_states} steps it advised when it drove "
+              f"({args.episodes} episodes, {found.n_distinct} distinct sensor states)")
+        rows = [[path, f"{v:.2f}"] for path, v in zip(args.populations, found.agreement)]
+        print(table(rows, ["population", "agreement"]))
+        if len(args.populations) < 2:
+            return 0
+        print()
     n_states, matrix = compare_populations(task_spec(args, args.task), args.populations, episodes=args.episodes,
                                            robot=args.robot, states=args.states)
     what = "sensor states met in the populations' own greedy episodes" if args.states == "learned" else \
@@ -101,6 +111,10 @@ def add_agree(sub: argparse._SubParsersAction) -> None:
     ag.add_argument("--robot", default=None, metavar="NAME",
                     help="in a task of several robots, the robot whose populations and states are compared "
                     "(default robot0)")
+    ag.add_argument("--teacher", default=None, metavar="SPEC",
+                    help="first each population's agreement with this teacher's advice, on the states the "
+                    "teacher meets when it drives the robot itself (--episodes of them): how much of what "
+                    "it taught a learner does; one population is enough")
     ag.set_defaults(func=cmd_agree)
 
 

@@ -9,9 +9,9 @@ from typing import Any
 import numpy as np
 
 from ics_lab.errors import ConfigError, FileFormatError
-from ics_lab.mining.agreement import agreement_matrix
+from ics_lab.mining.agreement import agreement_matrix, agreement_with_actions
 from ics_lab.plugins import load_task
-from ics_lab.populations.policies import PolicySource, RuleSet, SavedPopulation, read_policy
+from ics_lab.populations.policies import PolicySource, RuleSet, SavedPopulation, TeacherAdvice, read_policy
 from ics_lab.runs.driver import Controller, Driver
 from ics_lab.runs.run import RunSpec
 from ics_lab.store.folders import SNAPSHOTS
@@ -35,6 +35,17 @@ def population_for(task: Task, path: str | Path, robot: int = 0) -> XCS:
     if not isinstance(source, (SavedPopulation, RuleSet)):
         raise ConfigError(f"{path}: not a population (.npz), a run folder or a rule table")
     return source.learner(task, robot)
+
+
+def _closed_task(spec: RunSpec, robot: str | None) -> tuple[Task, int]:
+    """The task of ``spec`` built and closed (its robots' names and bits, for reading
+    populations), and the index of robot ``robot`` (None: the first)."""
+    task = load_task(spec.task)(np.random.default_rng(0), **spec.task_options)
+    names = [r.name for r in task.robots]
+    task.close()
+    if robot is not None and robot not in names:
+        raise ConfigError(f"--robot {robot!r}: task {spec.task!r} has {', '.join(names)}")
+    return task, names.index(robot) if robot is not None else 0
 
 
 def evaluations(spec: RunSpec, policies: list[PolicySource | str], episodes: int = 5,
@@ -129,6 +140,73 @@ def states_met(spec: RunSpec, policy: PolicySource | str, episodes: int = 4, see
 STATES = ("teacher", "learned")  # where compare_populations takes its states from
 
 
+def advice_met(spec: RunSpec, teacher: str, episodes: int = 4, seed: int = 12345,
+               robot: int = 0) -> tuple[list[np.ndarray], list[int]]:
+    """The sensor states robot ``robot`` meets while a teacher drives every robot (greedy
+    episodes, as ``evaluate --policy TEACHER``), with the teacher's advice at each: the
+    teacher's own states. Steps where it gave no advice (the robot then acted at random) are
+    left out."""
+    _check_seed_and_episodes(seed, episodes)
+    source = read_policy(teacher)
+    if not isinstance(source, TeacherAdvice):
+        raise ConfigError(f"--teacher {teacher!r} is not a teacher: give a teacher spec (ics-lab teachers lists "
+                          "them), not a population or a rule table")
+    task_rng, policy_rng = np.random.default_rng(seed).spawn(2)
+    task = load_task(spec.task)(task_rng, **spec.task_options)
+    try:
+        controllers = [_Advised(c) for c in source.controllers(task, policy_rng)]
+        with Driver(task, controllers) as driver:
+            for _ in range(episodes):
+                driver.run_problem(explore=False)
+    finally:
+        task.close()
+    return controllers[robot].seen, controllers[robot].advised
+
+
+class _Advised(_Watched):
+    """A teacher's controller that keeps the bits it was shown where the teacher advised, and
+    the advice (``advised``)."""
+
+    def __init__(self, controller: Controller) -> None:
+        super().__init__(controller)
+        self.advised: list[int] = []
+
+    def step(self, view: View) -> int:
+        action = self.controller.step(view)
+        if self.controller.advice is not None:
+            self.seen.append(np.array(view.bits))
+            self.advised.append(int(self.controller.advice))
+        return action
+
+
+@dataclass(frozen=True)
+class TeacherAgreement:
+    """Each population's agreement with a teacher's advice on the teacher's own states."""
+
+    teacher: str
+    n_states: int  # steps with advice (a state met twice counts twice)
+    n_distinct: int
+    agreement: tuple[float, ...]  # per population, in the order given
+
+
+def agree_with_teacher(spec: RunSpec, paths: list[str], teacher: str, episodes: int = 4,
+                       robot: str | None = None) -> TeacherAgreement:
+    """Per population (of robot ``robot`` where the task has several), the probability that its
+    greedy step takes the teacher's action, over the states the teacher meets driving the
+    robot itself (``advice_met``): how much of what it was taught a learner does."""
+    from ics_lab.mining.agreement import distinct_states
+
+    if not paths:
+        raise ConfigError("agree --teacher needs one or more populations")
+    task, index = _closed_task(spec, robot)
+    learners = [population_for(task, path, index) for path in paths]
+    states, advice = advice_met(spec, teacher, episodes=episodes, robot=index)
+    if not states:
+        raise ConfigError(f"--teacher {teacher!r} gave no advice in {episodes} episodes: nothing to agree with")
+    return TeacherAgreement(teacher, len(states), len(distinct_states(states)[0]),
+                            tuple(agreement_with_actions(x, states, advice) for x in learners))
+
+
 def compare_populations(spec: RunSpec, paths: list[str], episodes: int = 4, robot: str | None = None,
                         states: str = "teacher") -> tuple[int, np.ndarray]:
     """The number of sampled states and the pairwise agreement matrix of the populations
@@ -144,12 +222,7 @@ def compare_populations(spec: RunSpec, paths: list[str], episodes: int = 4, robo
         raise ConfigError(f"--states {states!r}: use {' or '.join(STATES)}")
     if len(paths) < 2:
         raise ConfigError("agree needs two or more populations to compare")
-    task = load_task(spec.task)(np.random.default_rng(0), **spec.task_options)
-    names = [r.name for r in task.robots]
-    task.close()
-    if robot is not None and robot not in names:
-        raise ConfigError(f"--robot {robot!r}: task {spec.task!r} has {', '.join(names)}")
-    index = names.index(robot) if robot is not None else 0
+    task, index = _closed_task(spec, robot)
     learners = [population_for(task, path, index) for path in paths]
     if states == "learned":
         sampled = [s for path in paths for s in states_met(spec, str(path), episodes=episodes, robot=index)]

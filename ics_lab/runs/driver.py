@@ -69,6 +69,7 @@ class Policy:
         self.n_actions = n_actions
         self.use_teacher = True
         self.seen: list[np.ndarray] | None = [] if keep_states else None
+        self.advice: int | None = None  # the teacher's advice at the last step (None: it gave none)
         self._stats = ProblemStats()
 
     def begin_problem(self, explore: bool) -> None:
@@ -83,6 +84,7 @@ class Policy:
         if self.use_teacher and self.teacher is not None and self.teacher.teaches:
             self.teacher.observe(view)
             action = self.teacher.advise(view)
+        self.advice = action
         return int(self.rng.integers(self.n_actions)) if action is None else action
 
     def reward(self, r: float, terminal: bool) -> None:
