@@ -245,6 +245,8 @@ def test_compare_counts_learning_steps_and_refuses_a_milestone_no_run_reaches(sm
     assert f"k={max([k for k in (500, 1000, 2000, 5000) if k <= reach] or [reach])}" in text
     with pytest.raises(ConfigError, match=f"--milestones {reach + 1}: the shortest run took {reach} learning steps"):
         compare(SMALL, out, workers=1, quiet=True, count="steps", milestones=[reach, reach + 1])
+    kept = compare_text(compare(SMALL, out, workers=1, quiet=True, change=(10, 30)))
+    assert "steps within each run, k=30 minus k=10 (lower is better" in kept
     compare(SMALL, out, workers=1, quiet=True)  # the tables as the other tests read them
 
 
@@ -257,6 +259,25 @@ def test_stuck_problems_are_counted_apart_by_steps_to_goal():
     values = metric_values(table, "steps_to_goal")
     assert values[[0, 2]].tolist() == [3.0, 2.0] and np.isnan(values[[1, 3]]).all()
     assert metric_values(table, "goal").tolist() == [1.0, 0.0, 1.0, 0.0]
+
+
+def test_changes_within_runs_of_a_hand_made_table():
+    # x is the problem number: within every run it moves from 5.5 (problems 1..10) to 35.5
+    # (problems 11..60), +30 exactly; steps of run r of teacher b stay at 2 + r / 100: no change.
+    from ics_lab.analysis.summary import changes
+    from ics_lab.cli.report import changes_text
+
+    rows = {(r["teacher"], r["metric"]): r for m in ("x", "steps") for r in changes(_hand_table(), m, 10, 60)}
+    x = rows[("a", "x")]
+    assert (x["at_first"], x["at_last"], x["runs"]) == (pytest.approx(5.5), pytest.approx(35.5), 5)
+    assert x["change"] == x["change_low"] == x["change_high"] == pytest.approx(30.0)
+    steps = rows[("b", "steps")]
+    assert steps["change"] == pytest.approx(0.0) and steps["at_first"] == pytest.approx(2.02)
+    text = changes_text([rows[("a", "x")], rows[("b", "x")]])
+    assert text.startswith("x within each run, k=60 minus k=10 (higher is better")
+    assert text.splitlines()[2].split() == ["a", "5", "5.500", "35.500", "+30.000", "[+30.000,", "+30.000]"]
+    assert "lower is better" in changes_text([steps], lower_is_better=True)
+    assert changes_text([]) == "" and changes(_hand_table(), "x", 10, 61) == []  # no run reaches k=61
 
 
 def test_compare_prints_another_metric_and_the_papers_counting(small_sweep):
@@ -509,6 +530,9 @@ def test_progress_line_names_done_running_left(tmp_path):
     (["--teachers", "none", "--count", "every", "--milestones", "11"], "--milestones 11: a milestone is a problem"),
     (["--teachers", "none", "--count", "all"], "--count: invalid choice"),
     (["--teachers", "none", "--count", "steps", "--milestones", "-5"], "--milestones -5: a milestone is a number"),
+    (["--teachers", "none", "--change", "5"], "--change '5': give two milestones"),
+    (["--teachers", "none", "--change", "4,2"], "--change 4,2: give two milestones K1 < K2, from 1 to 5"),
+    (["--teachers", "none", "--change", "1,2", "--count", "steps"], "--change compares milestones of problems"),
 ])
 def test_cli_bad_input(tmp_path, args, needle):
     proc = command("compare", "woods2", "--problems", "5", *args, "--out", str(tmp_path / "out"))

@@ -267,6 +267,28 @@ def summarize(table: pa.Table, metrics: tuple[str, ...] | list[str] = ("steps", 
     return rows
 
 
+def changes(table: pa.Table, metric: str, first: int, last: int, window: int = WINDOW, group_by: GroupBy = "robot",
+            count: str = "exploit") -> list[dict]:
+    """Per (setting, group, teacher): how the metric moved within each run from milestone
+    ``first`` to milestone ``last`` (the curve at ``last`` minus the curve at ``first``, run by
+    run), its mean over the runs with a 95% percentile-bootstrap interval, and the means at
+    both milestones: whether what a learner had at ``first`` it kept at ``last``."""
+    from ics_lab.analysis.stats import bootstrap_interval
+
+    rows = []
+    for (setting, group, teacher), found in run_curves(table, metric, window, group_by, count).items():
+        line = found["curves"]
+        if last > line.shape[1]:
+            continue
+        change = line[:, last - 1] - line[:, first - 1]
+        mean, low, high = bootstrap_interval(change)
+        rows.append({"setting": setting, "group": group, "teacher": teacher, "metric": metric, "runs": line.shape[0],
+                     "first": first, "last": last, "at_first": float(line[:, first - 1].mean()),
+                     "at_last": float(line[:, last - 1].mean()), "change": mean, "change_low": low,
+                     "change_high": high})
+    return rows
+
+
 def final_means(table: pa.Table, metric: str = "steps", last: int = 1000,
                 group_by: GroupBy = "robot") -> dict[str, np.ndarray]:
     """Per teacher (and group, as ``summarize`` groups), each run's mean of the metric over

@@ -206,11 +206,37 @@ def _test_cell(row: dict | None) -> str:
     return f"p={row['p_holm']:.2g}{'*' if row['p_holm'] < ALPHA else ' '} A={row['prob_a_greater']:.2f}"
 
 
+def changes_text(rows: list[dict], lower_is_better: bool = False) -> str:
+    """``compare --change``: per setting and teacher, the metric at both milestones and its move
+    within the runs, with the interval (empty without rows)."""
+    from tabulate import tabulate
+
+    from ics_lab.analysis.summary import label
+
+    if not rows:
+        return ""
+    first, last, metric = rows[0]["first"], rows[0]["last"], rows[0]["metric"]
+    goal = "lower is better" if lower_is_better else "higher is better"
+    lines = [f"{metric} within each run, k={last} minus k={first} ({goal}; run by run, then the mean over runs "
+             "with its 95% bootstrap interval)"]
+    for setting in dict.fromkeys(r["setting"] for r in rows):
+        table = []
+        for r in (r for r in rows if r["setting"] == setting):
+            interval = "" if r["change_low"] != r["change_low"] else f" [{r['change_low']:+.3f}, {r['change_high']:+.3f}]"
+            table.append([(setting + ": " if setting else "") + label(r["teacher"], r["group"]), str(r["runs"]),
+                          f"{r['at_first']:.3f}", f"{r['at_last']:.3f}", f"{r['change']:+.3f}{interval}"])
+        text = tabulate(table, ["teacher", "runs", f"k={first}", f"k={last}", "change"], tablefmt="plain",
+                        disable_numparse=True, colalign=("left", "right", "right", "right", "right"))
+        lines += ["  " + line for line in text.splitlines()]
+    return "\n".join(lines) + "\n\n"
+
+
 def compare_text(found: Comparison) -> str:
     """What ``ics-lab compare`` prints: the comparison, then the runs kept, computed and redone."""
     result = found.sweep
     redone = f", {result.redone} of them computed again: other code or input files" if result.redone else ""
-    return comparison_text(found.summary, found.tests, found.metric, found.lower_is_better, found.count) + (
+    return comparison_text(found.summary, found.tests, found.metric, found.lower_is_better, found.count) + \
+        changes_text(found.changes, found.lower_is_better) + (
         f"{len(result.jobs)} runs ({result.kept} kept from before, {result.computed} computed now in "
         f"{result.seconds:.1f} s{redone})\n")
 

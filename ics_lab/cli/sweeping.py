@@ -24,6 +24,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
         except ValueError:
             raise ConfigError(f"--milestones {args.milestones!r}: give exploit problems as integers, "
                               "e.g. 50,100,200") from None
+    change = None
+    if args.change is not None:
+        try:
+            change = tuple(int(k) for k in args.change.split(","))
+        except ValueError:
+            change = ()
+        if len(change) != 2:
+            raise ConfigError(f"--change {args.change!r}: give two milestones K1,K2 (exploit problems), e.g. 50,200")
     first, count = seed_range(args.seeds)
     sweep = Sweep(spec_of(args, args.task, problems=args.problems), tuple(args.teachers.split(",")), count,
                   grid=parse_grid(args.task, args.grid), record=args.record,
@@ -31,7 +39,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     try:
         found = compare(sweep, Path(args.out), milestones=milestones, workers=args.workers, backend=args.backend,
                        address=args.ray_address, force=args.force, quiet=args.quiet, metric=args.metric,
-                       count=args.count)
+                       count=args.count, change=change)
     except KeyboardInterrupt:
         return sweep_interrupted()
     print(compare_text(found), end="")
@@ -75,6 +83,10 @@ def add_compare(sub: argparse._SubParsersAction) -> None:
                    "equal experience: k=2000 is the last 50 exploit problems run before the 2000th learning step, or all "
                    "where fewer have run; "
                    "default milestones 500, 1000, 2000, 5000, ... as far as every run reaches)")
+    c.add_argument("--change", default=None, metavar="K1,K2",
+                   help="also print, per teacher, how the metric moved within each run from milestone K1 to K2 "
+                   "(K2's value minus K1's, run by run; the mean with its 95%% bootstrap interval): whether what "
+                   "a learner had at K1 it kept at K2")
     c.add_argument("--workers", type=int, default=None, help="parallel runs (default: the number of cores)")
     c.add_argument("--backend", default="local", choices=("local", "ray"),
                    help="local processes (default), or Ray tasks (pip install 'ics-lab[ray]')")

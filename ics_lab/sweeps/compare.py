@@ -17,6 +17,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,7 +31,7 @@ from ics_lab.sweeps.grid import option_values
 from ics_lab.analysis.plots import plot_curves, plot_effort
 from ics_lab.store.results import read_table, to_arrow, write_table
 from ics_lab.analysis.stats import ALPHA, difference_interval, holm, mann_whitney, ratio_interval
-from ics_lab.analysis.summary import COUNTS, GroupBy, milestones_for, run_curves, step_milestones_for, summarize
+from ics_lab.analysis.summary import COUNTS, GroupBy, changes, milestones_for, run_curves, step_milestones_for, summarize
 from ics_lab.sweeps.sweep import Sweep, SweepResult, execute_sweep
 from ics_lab.plugins import load_task
 
@@ -118,6 +119,7 @@ class Comparison:
     lower_is_better: bool
     count: str
     sweep: SweepResult
+    changes: list[dict] = dataclasses.field(default_factory=list)  # --change: the metric's move within runs
 
 
 def _step_milestones(table: pa.Table, metric: str, milestones: list[int] | None, group_by: GroupBy) -> list[int]:
@@ -139,7 +141,8 @@ def _step_milestones(table: pa.Table, metric: str, milestones: list[int] | None,
 
 def compare(sweep: Sweep, out: Path, *, milestones: list[int] | None = None, workers: int | None = None,
             backend: str = "local", address: str | None = None, force: bool = False, quiet: bool = False,
-            stream: TextIO | None = None, metric: str | None = None, count: str = "exploit") -> Comparison:
+            stream: TextIO | None = None, metric: str | None = None, count: str = "exploit",
+            change: tuple[int, int] | None = None) -> Comparison:
     """Run the sweep (resuming in ``out``), then write the table, summary, tests and plots; returns them
     (``ics_lab.cli.report.comparison_text`` makes the text ``ics-lab compare`` prints).
     The folder is held for this process all along (a second sweep on it is refused).
@@ -148,7 +151,8 @@ def compare(sweep: Sweep, out: Path, *, milestones: list[int] | None = None, wor
     every summary metric and it); ``count="every"`` counts every problem, explore and exploit
     (the paper's counting), in the summary, the tests and the milestones: milestone k is then
     the k-th problem, up to twice --problems; ``count="steps"`` counts learning steps (see
-    ``run_curves``), milestones being known only once the runs are done."""
+    ``run_curves``), milestones being known only once the runs are done. ``change=(K1, K2)``
+    also finds, per teacher, how the metric moved within each run from K1 to K2 (``changes``)."""
     task_cls = load_task(sweep.base.task)
     if count not in COUNTS:
         raise ConfigError(f"--count {count!r}: use exploit (exploit problems only, the default), every (every "
@@ -164,6 +168,13 @@ def compare(sweep: Sweep, out: Path, *, milestones: list[int] | None = None, wor
         if bad:
             what = "an exploit problem" if count == "exploit" else "a problem (explore and exploit counted)"
             raise ConfigError(f"--milestones {bad[0]}: a milestone is {what} from 1 to {last}")
+    if change is not None:
+        if count == "steps":
+            raise ConfigError("--change compares milestones of problems: use it with --count exploit or every")
+        first_k, last_k = change
+        top = sweep.base.problems * (2 if count == "every" else 1)
+        if not 1 <= first_k < last_k <= top:
+            raise ConfigError(f"--change {first_k},{last_k}: give two milestones K1 < K2, from 1 to {top}")
     out = Path(out)
     metrics = tuple(task_cls.summary_metrics)
     if metric is None:
@@ -183,6 +194,7 @@ def compare(sweep: Sweep, out: Path, *, milestones: list[int] | None = None, wor
             ks = _step_milestones(table, metric, milestones, group_by)
         written["summary"] = summarize(table, metrics, ks, group_by=group_by, interval="bootstrap", count=count)
         written["tests"] = pairwise_tests(table, metric, ks, lower, group_by, count)
+        written["changes"] = changes(table, metric, *change, group_by=group_by, count=count) if change else []
         write_table(_rows_table(written["summary"], SUMMARY_COLUMNS), out / "summary")
         write_table(_rows_table(written["tests"], TEST_COLUMNS), out / "tests")
         plot_curves(table, metric, out / "curves.png", sweep.base.task, group_by=group_by, count=count)
@@ -191,4 +203,4 @@ def compare(sweep: Sweep, out: Path, *, milestones: list[int] | None = None, wor
 
     result = execute_sweep(sweep, out, workers=workers, backend=backend, address=address, force=force,
                            quiet=quiet, stream=stream, then=write)
-    return Comparison(written["summary"], written["tests"], metric, lower, count, result)
+    return Comparison(written["summary"], written["tests"], metric, lower, count, result, written["changes"])
