@@ -109,9 +109,16 @@ class Soccer(Task):
         "opponent_speed": OptionSpec(float, 0.5, "the scripted opponents' wheel speeds, as a fraction of the "
                                      "learners' (opponents=scripted)"),
     }
+    # Teaching that is kept (docs/multi-robot.md, chosen on seeds 0-2 as for wall_follow): no GA in
+    # taught steps, taught actions kept in greedy choices unless another predicts more by over 3
+    # times their errors added, taught rules' last copies kept by deletion; and 300 teachings of up
+    # to 10 steps (3000 of a 200-game run's 30000 explore steps): where a taught rule matched the
+    # learner did what the striker does, and the states never taught were the rest.
     xcs_defaults = {"N": 2000, "beta": 0.2, "gamma": 0.9, "theta_GA": 25, "epsilon_0": 10.0, "chi": 0.8,
                     "mu": 0.04, "P_hash": 0.33, "p_explr": 0.3, "doActionSetSubsumption": False,
+                    "ga_in_teaching": False, "taught_margin": 3.0, "taught_floor": 1,
                     "tie_tolerance": 0.0}  # exact ties: this task's figures were measured so (XCSConfig)
+    teaching_defaults = {"teachings": 300, "steps_per_teaching": 10}
     summary_metrics = ("goal_difference", "goals_for", "goals_against", "touches", "possession", "ball_distance",
                        "system_error")
     lower_is_better = frozenset({"goals_against", "ball_distance", "steps", "system_error"})
