@@ -411,10 +411,11 @@ def test_the_soccer_teachers_refuse_other_tasks():
 @pytest.mark.ci  # 12 soccer runs of 40 games: minutes on 2 cores
 def test_a_taught_team_scores_more_than_an_untaught_one_against_the_scripted_side(tmp_path):
     """The striker (seeing its robot's bits) teaches for 1000 steps of the first explore
-    episodes; over exploit episodes 1-20, seeds 20-25 (used for nothing else), the taught
-    learners score goals and the untaught ones nearly never, and end the episodes with a
-    better goal difference: the 95% bootstrap intervals over seeds do not overlap.
-    (docs/multi-robot.md, soccer: the same on seeds 10-19 over 40 episodes.)"""
+    episodes (a third of the task's default budget); over exploit episodes 1-20, seeds 20-25
+    (used for nothing else), the taught learners score goals and the untaught ones nearly
+    never, and end the episodes with a better goal difference: the 95% bootstrap intervals
+    over seeds do not overlap. (docs/multi-robot.md, soccer: the same with the task's
+    default budget on seeds 10-19 over 40 and 200 episodes.)"""
     import pyarrow.csv as pacsv
 
     from ics_lab.sweeps.compare import compare

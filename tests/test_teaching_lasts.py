@@ -317,7 +317,9 @@ def test_other_tasks_keep_the_papers_trigger():
     assert RunSpec("wall_follow", trigger="any").trigger == "any"
     assert Task.teaching_defaults == {}
     assert load_task("wall_follow").teaching_defaults["trigger"] == "paper"  # the robot study's, at the paper's trigger
-    assert load_task("soccer").teaching_defaults == {}
+    # soccer's budget (the teaching study's), at the paper's trigger
+    assert load_task("soccer").teaching_defaults == {"teachings": 300, "steps_per_teaching": 10}
+    assert RunSpec("soccer").teachings == 300 and RunSpec("soccer").steps_per_teaching == 10
 
 
 def test_an_unknown_task_takes_the_papers_trigger_and_building_the_run_says_why():
@@ -351,7 +353,7 @@ def test_ics_lab_tasks_prints_a_tasks_teaching_defaults(capsys):
     assert "teaching defaults: --trigger any" in sections["woods2"]
     assert "teaching defaults: --trigger paper, --teachings 200, --steps-per-teaching 10, --covering similar" in \
         sections["wall_follow"]
-    assert not any(line.startswith("teaching defaults") for line in sections["soccer"])
+    assert "teaching defaults: --teachings 300, --steps-per-teaching 10" in sections["soccer"]
 
 
 # ---------------------------------------------------------------------------
