@@ -281,7 +281,17 @@ def test_recordings_are_deterministic_and_independent_of_buffering(tmp_path, mon
     for entity, column in (("/robot0/rules/match_set", "condition"), ("/robot0/rules/match_set", "prediction"),
                            ("/robot0/rules/match_set", "numerosity"), ("/robot0/bits", "bits"),
                            ("/robot0/decision", "TextLog:text"), ("/robot0/events", "TextLog:text")):
-        assert again.values(entity, column) == rec.values(entity, column), entity
+        assert _by_step(again, entity, column) == _by_step(rec, entity, column), entity
+
+
+def _by_step(rec: Recording, entity: str, column: str) -> list:
+    """An entity's values in step order, those of one step (several events) sorted: rows of one
+    step keep the order of the batches the rerun SDK cut, and its flush timer cuts them by the
+    clock as well as by FLUSH_STEPS, so that order changes with the machine's load."""
+    steps = rec.values(entity, "step")
+    values = rec.values(entity, column)
+    assert len(steps) == len(values) and steps == sorted(steps), entity
+    return sorted(zip(steps, map(repr, values)))
 
 
 def test_a_failed_run_keeps_its_recording_with_the_reason(tmp_path, monkeypatch):
