@@ -123,18 +123,24 @@ def states_met(spec: RunSpec, policy: PolicySource | str, episodes: int = 4, see
                robot: int = 0) -> list[np.ndarray]:
     """Sensor states met by robot ``robot`` in greedy episodes of ``policy`` (every robot
     follows it, as in ``evaluate``): for a learned population, the states it leads itself into."""
+    return _watch(spec, read_policy(policy), episodes, seed, robot, _Watched).seen
+
+
+def _watch(spec: RunSpec, source: PolicySource, episodes: int, seed: int, robot: int,
+           watcher: type[_Watched]) -> _Watched:
+    """Greedy episodes of ``source`` (every robot follows it), each controller wrapped in
+    ``watcher``: robot ``robot``'s watcher, with what it kept."""
     _check_seed_and_episodes(seed, episodes)
-    source = read_policy(policy)
     task_rng, policy_rng = np.random.default_rng(seed).spawn(2)
     task = load_task(spec.task)(task_rng, **spec.task_options)
     try:
-        controllers = [_Watched(c) for c in source.controllers(task, policy_rng)]
+        controllers = [watcher(c) for c in source.controllers(task, policy_rng)]
         with Driver(task, controllers) as driver:
             for _ in range(episodes):
                 driver.run_problem(explore=False)
     finally:
         task.close()
-    return controllers[robot].seen
+    return controllers[robot]
 
 
 STATES = ("teacher", "learned")  # where compare_populations takes its states from
@@ -146,21 +152,12 @@ def advice_met(spec: RunSpec, teacher: str, episodes: int = 4, seed: int = 12345
     episodes, as ``evaluate --policy TEACHER``), with the teacher's advice at each: the
     teacher's own states. Steps where it gave no advice (the robot then acted at random) are
     left out."""
-    _check_seed_and_episodes(seed, episodes)
     source = read_policy(teacher)
     if not isinstance(source, TeacherAdvice):
         raise ConfigError(f"--teacher {teacher!r} is not a teacher: give a teacher spec (ics-lab teachers lists "
                           "them), not a population or a rule table")
-    task_rng, policy_rng = np.random.default_rng(seed).spawn(2)
-    task = load_task(spec.task)(task_rng, **spec.task_options)
-    try:
-        controllers = [_Advised(c) for c in source.controllers(task, policy_rng)]
-        with Driver(task, controllers) as driver:
-            for _ in range(episodes):
-                driver.run_problem(explore=False)
-    finally:
-        task.close()
-    return controllers[robot].seen, controllers[robot].advised
+    watched = _watch(spec, source, episodes, seed, robot, _Advised)
+    return watched.seen, watched.advised
 
 
 class _Advised(_Watched):
