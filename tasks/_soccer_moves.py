@@ -1,5 +1,5 @@
 """The soccer moves, as functions of what a player sees: the scripted side of the soccer task
-plays them (``striker_action``, ``goalkeeper_action``), and the soccer teachers teach them
+plays them (``striker_action``, ``goalkeeper_action``, ``supporter_action``), and the soccer teachers teach them
 (teachers/soccer.py). They live with the task, below both, so that the task imports no
 teacher. Actions are the soccer task's set (tasks/soccer.py)."""
 
@@ -11,6 +11,7 @@ FORWARD, VEER_LEFT, VEER_RIGHT, SPIN_LEFT, SPIN_RIGHT, BACK = range(6)
 BEHIND = 0.09  # m: the striker's spot behind the ball, on the line from the goal through the ball
 IN_LINE = 0.35  # rad: the striker pushes when the ball lies this straight ahead, between it and the goal
 KEEPER_LINE = 0.1  # m: the goalkeeper's distance out from its goal line
+SUPPORT = 0.3  # m: the supporter's distance behind the ball, in line with the opponents' goal
 
 
 def _angle_to(pose: tuple[float, float, float], x: float, y: float) -> float:
@@ -64,12 +65,20 @@ def sensed_striker_action(bits: dict[str, int]) -> int:
     """The striker's move from the robot's own bits (the soccer task's names): with the ball in
     the mouth, push it on, steering to the opponents' goal where the camera sees it; else turn
     to the ball where the camera sees it (on the spot when it is near) and drive at it, and
-    turn on the spot to look for it."""
+    turn on the spot to look for it. With the ``touch`` bits it turns on the spot to a ball
+    that touches its side; with ``ball.was_left`` it looks for a lost ball on the side it was
+    last sensed (to the right when it was not on the left), else always to the left."""
     if bits["ball.held"]:
         if bits["opp_goal.seen"] and not bits["opp_goal.centre"]:
             return VEER_LEFT if bits["opp_goal.left"] else VEER_RIGHT
         return FORWARD
     if not bits["ball.seen"]:
+        if bits.get("ball.touch_left"):
+            return SPIN_LEFT
+        if bits.get("ball.touch_right"):
+            return SPIN_RIGHT
+        if "ball.was_left" in bits:
+            return SPIN_LEFT if bits["ball.was_left"] else SPIN_RIGHT
         return SPIN_LEFT
     if bits["ball.left"]:
         return SPIN_LEFT if bits["ball.near"] else VEER_LEFT
@@ -85,3 +94,18 @@ def goalkeeper_action(pose: tuple[float, float, float], ball: tuple[float, float
     norm = math.hypot(dx, dy) or 1.0
     x, y = home[0] + KEEPER_LINE * dx / norm, home[1] + KEEPER_LINE * dy / norm
     return towards(pose, x, max(-0.18, min(0.18, y)), face=ball)
+
+
+def supporter_action(pose: tuple[float, float, float], ball: tuple[float, float], goal: tuple[float, float],
+                     mates: list[tuple[float, float, float]]) -> int:
+    """Keep ``SUPPORT`` behind the ball on the line from the opponents' goal (``goal``) through
+    it, facing the ball; where a team-mate (``mates``: their poses) stands near that spot,
+    stand 0.2 m off to its side instead of crowding it. The spot is kept on the pitch."""
+    to_goal = math.hypot(goal[0] - ball[0], goal[1] - ball[1]) or 1.0
+    ux, uy = (goal[0] - ball[0]) / to_goal, (goal[1] - ball[1]) / to_goal
+    x, y = ball[0] - SUPPORT * ux, ball[1] - SUPPORT * uy
+    for mx, my, _ in mates:
+        if math.hypot(mx - x, my - y) < 0.15:
+            side = 1.0 if y <= my else -1.0
+            y = my - side * 0.2
+    return towards(pose, max(-0.7, min(0.7, x)), max(-0.6, min(0.6, y)), face=ball)

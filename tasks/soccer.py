@@ -2,11 +2,13 @@
 with several learning robots.
 
 Two sides, named after the goal each defends: ``blue`` (its goal at -x, attacking the yellow
-goal at +x) and ``yellow``. The learning team is blue, ``team_size`` robots (1 or 2). The
+goal at +x) and ``yellow``. The learning team is blue, ``team_size`` robots (1, 2 or 3: the
+VSS league's size). The
 other side, by ``opponents``: ``none`` (no one), ``scripted`` (``team_size`` robots driven by
 the task itself, not learning and not task robots, at ``opponent_speed`` of the wheel
 speeds: a player or striker plays the ``striker`` teacher's moves (to a point behind the
-ball, then pushing it towards the blue goal), a goalkeeper the ``goalkeeper`` teacher's),
+ball, then pushing it towards the blue goal), a goalkeeper the ``goalkeeper`` teacher's, a
+supporter the ``supporter`` teacher's),
 or ``learners`` (both sides are task robots, each with its own learner and teacher). Robots
 wear their side's colour (magenta for blue, cyan for yellow;
 ``ics_lab.sensing.soccer_vision.TEAM_RGBA``), which no goal, ball or floor shares.
@@ -15,15 +17,20 @@ for 0.2 s). At 10 Hz one action changes so little that the learners' predictions
 actions lay close together, within their noise, and taught learners drifted off their
 teacher's moves (docs/multi-robot.md, soccer).
 
-- Robots: ``Robot(f"{side}_{role}", ...)``, blue first; roles ``player`` (team_size 1) or
-  ``striker`` and ``goalkeeper`` (team_size 2). Summaries pool robots by role (and side, when both sides learn).
+- Robots: ``Robot(f"{side}_{role}", ...)``, blue first; roles ``player`` (team_size 1),
+  ``striker`` and ``goalkeeper`` (team_size 2), or ``striker``, ``supporter`` and
+  ``goalkeeper`` (team_size 3). Summaries pool robots by role (and side, when both sides learn).
 - Actions: forward, veer left, veer right, spin left, spin right (as wall_follow) and back.
 - Observation per robot: ``bits`` (IR levels of the six front and side sensors at 3 cm,
-  ``ball.held`` from the mouth sensor, then the camera bits of
-  ``ics_lab.sensing.soccer_vision``: ball, own goal, opponents' goal, team-mate (team_size
-  2), opponent (with opponents), each seen / left / centre / right / near), ``ir`` (8
+  ``ball.held`` from the mouth sensor; with ``touch``, ``ball.touch_left`` and
+  ``ball.touch_right`` from two more low sensors ``TOUCH_ANGLE`` degrees to either side (a
+  ball touching the body there is out of the camera's view); with ``ball_memory``,
+  ``ball.was_left`` (the ball was last sensed on the left); then the camera bits of
+  ``ics_lab.sensing.soccer_vision``: ball, own goal, opponents' goal, team-mates (team_size
+  2 or 3), opponents (with opponents), each seen / left / centre / right / near), ``ir`` (8
   ranges in metres), ``mouth`` (the low front range, m: a ball touching the front is seen
-  by no other sensor) and ``camera`` (its 64x48 image). Only the task robots' cameras are
+  by no other sensor), ``side_mouths`` (with ``touch``: the low left and right ranges, m)
+  and ``camera`` (its 64x48 image). Only the task robots' cameras are
   rendered, once per step.
 - Reward per robot and step (``reward=``):
   - a goal is worth ``GOAL_REWARD`` = 1000 (Woods2's food): ``cooperative``: +1000 to every
@@ -35,6 +42,9 @@ teacher's moves (docs/multi-robot.md, soccer).
     competitive: each robot its own) and ``PROGRESS`` = 500 per metre the ball came nearer
     the opponents' goal (cooperative: to the whole side; competitive: only to the side's
     last toucher of the ball). At full speed (0.12 m/s) that is about 5 and 12 a step at 5 Hz.
+    With ``credit``, a cooperative side is paid or charged for the ball's progress only
+    while one of its own robots touched it last: the opponents' dribbling is not the
+    learners' doing (competitive rewards are so already).
 - Kick-off: after a goal, or when the ball has moved less than ``STUCK_DISTANCE`` (2 cm) for
   ``STUCK_SECONDS`` (10 s), every robot goes back to a start pose of its side (a
   goalkeeper to the one in front of its goal, others drawn from the rest with the task's
@@ -62,7 +72,7 @@ from ics_lab.sensing.encoders import IrLevels
 from ics_lab.sensing.soccer_vision import TEAM_RGBA, SoccerEncoder, SoccerVision, other
 from ics_lab.sim.world import BODY_RADIUS, IR_NAMES, IR_RANGE, World
 from ics_lab.task import LIMIT, Robot, Task
-from ics_lab.tasks._soccer_moves import goalkeeper_action, striker_action
+from ics_lab.tasks._soccer_moves import goalkeeper_action, striker_action, supporter_action
 
 SPEED = 6.0  # rad/s, as wall_follow
 ACTIONS = {  # name: (left, right) wheel speed
@@ -82,7 +92,11 @@ POSSESSION = 0.05  # m between the body and the ball: near enough to have it
 CAMERA = (64, 48)
 IR_USED = ("ir_left", "ir_left45", "ir_front_left", "ir_front_right", "ir_right45", "ir_right")
 IR_THRESHOLD = 0.03
-ROLES = {1: ("player",), 2: ("striker", "goalkeeper")}
+ROLES = {1: ("player",), 2: ("striker", "goalkeeper"), 3: ("striker", "supporter", "goalkeeper")}
+# degrees: the side mouth sensors (touch), left and right of the front one. With the mouth and the
+# camera they sense a ball within 2 cm of the body from -50 to +50 degrees without a gap (at 45
+# degrees: to +-60, but not at +-20 degrees 5 mm away); the camera sees it beyond, within +-30.
+TOUCH_ANGLE = 35.0
 OPPONENTS = ("none", "scripted", "learners")
 REWARDS = ("cooperative", "competitive")
 ENCODERS = ("camera+ir", "camera")
@@ -92,16 +106,25 @@ class Soccer(Task):
     """A simplified soccer game of learning robots; see the module docstring."""
 
     name = "soccer"
-    summary = "diffdrive robots in MuJoCo play soccer on a pitch: 1 vs 1 or 2 vs 2, against nobody, a script or learners"
+    summary = ("diffdrive robots in MuJoCo play soccer on a pitch: 1 vs 1, 2 vs 2 or 3 vs 3, against nobody, a script "
+               "or learners")
     default_teacher = "striker"
     options = {
-        "team_size": OptionSpec(int, 1, "robots per side: 1 (1 vs 1) or 2 (2 vs 2: a striker and a goalkeeper)"),
+        "team_size": OptionSpec(int, 1, "robots per side: 1 (1 vs 1), 2 (2 vs 2: a striker and a goalkeeper) or 3 "
+                                "(3 vs 3: a striker, a supporter and a goalkeeper)"),
         "opponents": OptionSpec(str, "scripted", "the other side: none, scripted (driven by the task) or learners",
                                 choices=OPPONENTS),
         "reward": OptionSpec(str, "cooperative", "cooperative (a side shares its rewards) or competitive (each robot "
                              "is paid for its own part)", choices=REWARDS),
         "shaping": OptionSpec(bool, True, "small per-step rewards for approaching the ball and moving it "
                               "towards the opponents' goal"),
+        "credit": OptionSpec(bool, False, "shaping pays a cooperative side for the ball's progress only while one "
+                             "of its robots touched it last (the opponents' dribbling is not charged to it)"),
+        "touch": OptionSpec(bool, False, f"two more low sensors beside the mouth, {TOUCH_ANGLE:g} degrees left and "
+                            "right: ball.touch_left and ball.touch_right, a ball touching the body out of the "
+                            "camera's view"),
+        "ball_memory": OptionSpec(bool, False, "a bit of memory, ball.was_left: the ball was last sensed on the "
+                                  "robot's left"),
         "episode_steps": OptionSpec(int, 150, "control steps per episode (at control_hz: 150 at 5 Hz is 30 s)"),
         "control_hz": OptionSpec(float, 5.0, "decisions per second: each action holds the wheels for 1/control_hz s"),
         "encoder": OptionSpec(str, "camera+ir", "camera+ir (camera bits and IR levels) or camera", choices=ENCODERS),
@@ -138,7 +161,8 @@ class Soccer(Task):
     def __init__(self, rng: np.random.Generator, team_size: int = 1, opponents: str = "scripted",
                  reward: str = "cooperative", shaping: bool = True, episode_steps: int = 150,
                  encoder: str = "camera+ir", noise: float = 0.05, opponent_speed: float = 0.5,
-                 control_hz: float = 5.0) -> None:
+                 control_hz: float = 5.0, credit: bool = False, touch: bool = False,
+                 ball_memory: bool = False) -> None:
         _check_teams(team_size, opponents)
         for key, value, allowed in (("reward", reward, REWARDS),
                                     ("encoder", encoder, ENCODERS)):
@@ -157,6 +181,8 @@ class Soccer(Task):
         self.opponents = opponents
         self.competitive = reward == "competitive"
         self.shaping = bool(shaping)
+        self.credit = bool(credit)
+        self.touch = bool(touch)
         self.max_steps = episode_steps
         self.noise = float(noise)
         self.opponent_speed = float(opponent_speed)
@@ -167,7 +193,8 @@ class Soccer(Task):
             self.players += [("yellow", role) for role in roles]
         n_learners = len(self.players) if opponents == "learners" else team_size
         self.sim = World("pitch", len(self.players), camera=CAMERA,
-                         robot_rgba=[TEAM_RGBA[side] for side, _ in self.players], mouth=True, control_hz=control_hz)
+                         robot_rgba=[TEAM_RGBA[side] for side, _ in self.players], mouth=True, control_hz=control_hz,
+                         side_mouths=TOUCH_ANGLE if self.touch else None)
         self.control_dt = self.sim.control_dt
         self._stuck_steps = max(1, round(STUCK_SECONDS / self.control_dt))
         self.goal_lines = {}
@@ -178,7 +205,9 @@ class Soccer(Task):
                   (["opp"] if opponents != "none" else [])
         ir = IrLevels(IR_NAMES, (IR_THRESHOLD,), IR_RANGE, IR_USED) if encoder == "camera+ir" else None
         front = [IR_NAMES.index("ir_front_left"), IR_NAMES.index("ir_front_right")]
-        self.encoders = [SoccerEncoder(ir, SoccerVision(side, objects), front) for side, _ in self.players[:n_learners]]
+        sides = [IR_NAMES.index("ir_left45"), IR_NAMES.index("ir_right45")] if self.touch else None
+        self.encoders = [SoccerEncoder(ir, SoccerVision(side, objects), front, sides, memory=ball_memory)
+                         for side, _ in self.players[:n_learners]]
         self.robots = tuple(Robot(f"{side}_{role}", enc.names, tuple(ACTIONS), team=side, role=role)
                             for (side, role), enc in zip(self.players, self.encoders))
         self._wheels = tuple(ACTIONS.values())
@@ -209,7 +238,14 @@ class Soccer(Task):
         pose, ball = self.sim.pose(player), self.ball()
         if self.role(player) == "goalkeeper":
             return goalkeeper_action(pose, ball, self.own_goal(player))
+        if self.role(player) == "supporter":
+            return supporter_action(pose, ball, self.opp_goal(player), self.mate_poses(player))
         return striker_action(pose, ball, self.opp_goal(player))
+
+    def mate_poses(self, player: int) -> list[tuple[float, float, float]]:
+        """The poses of the player's team-mates."""
+        side = self.side(player)
+        return [self.sim.pose(k) for k in range(len(self.players)) if k != player and self.side(k) == side]
 
     # -- episode bookkeeping ----------------------------------------------------------
 
@@ -240,6 +276,8 @@ class Soccer(Task):
             picks = iter([rest[k] for k in drawn])
             poses += [starts[0] if i in keeper else starts[next(picks)] for i in members]
         self.sim.reset(poses)  # the ball to where the model has it: the centre spot
+        for encoder in self.encoders:
+            encoder.reset()
         self.last_toucher = None
         self._in_touch = [False] * len(self.players)
         self._stuck_anchor = self.ball()
@@ -249,19 +287,32 @@ class Soccer(Task):
 
     def observation_spec(self) -> tuple[dict[str, specs.Array], ...]:
         width, height = CAMERA
-        return tuple({"bits": self.bits_spec(i),
-                      "ir": specs.BoundedArray((len(IR_NAMES),), np.float64, 0.0, IR_RANGE, name=f"{robot.name}/ir"),
-                      "mouth": specs.BoundedArray((), np.float64, 0.0, IR_RANGE, name=f"{robot.name}/mouth"),
-                      "camera": specs.Array((height, width, 3), np.uint8, name=f"{robot.name}/camera")}
-                     for i, robot in enumerate(self.robots))
+        specs_ = []
+        for i, robot in enumerate(self.robots):
+            spec = {"bits": self.bits_spec(i),
+                    "ir": specs.BoundedArray((len(IR_NAMES),), np.float64, 0.0, IR_RANGE, name=f"{robot.name}/ir"),
+                    "mouth": specs.BoundedArray((), np.float64, 0.0, IR_RANGE, name=f"{robot.name}/mouth")}
+            if self.touch:
+                spec["side_mouths"] = specs.BoundedArray((2,), np.float64, 0.0, IR_RANGE,
+                                                         name=f"{robot.name}/side_mouths")
+            spec["camera"] = specs.Array((height, width, 3), np.uint8, name=f"{robot.name}/camera")
+            specs_.append(spec)
+        return tuple(specs_)
 
     def _observe(self) -> tuple[dict[str, np.ndarray], ...]:
         sim = self.sim
         self._ir = irs = [sim.ir(i) for i in range(self.n_robots)]
         self._image = images = [sim.render(i) for i in range(self.n_robots)]
-        mouths = [sim.mouth(i) for i in range(self.n_robots)]
-        return tuple({"bits": enc.encode(ir, image, mouth), "ir": ir, "mouth": np.float64(mouth), "camera": image}
-                     for enc, ir, image, mouth in zip(self.encoders, irs, images, mouths))
+        observations = []
+        for i, (enc, ir, image) in enumerate(zip(self.encoders, irs, images)):
+            mouth = sim.mouth(i)
+            sides = sim.side_mouths(i) if self.touch else None
+            obs = {"bits": enc.encode(ir, image, mouth, sides), "ir": ir, "mouth": np.float64(mouth)}
+            if sides is not None:
+                obs["side_mouths"] = sides
+            obs["camera"] = image
+            observations.append(obs)
+        return tuple(observations)
 
     def _reset(self):
         self._reset_metrics()
@@ -331,7 +382,7 @@ class Soccer(Task):
             else:
                 team = [k for k in range(len(self.players)) if self.side(k) == side]
                 approach = min(gaps_before[k] for k in team) - min(gaps[k] for k in team)
-                mine = True
+                mine = not self.credit or (self.last_toucher is not None and self.side(self.last_toucher) == side)
             rewards[i] += APPROACH * approach + (PROGRESS * progress if mine else 0.0)
 
     def reward_scale(self, gamma: float) -> float:
@@ -393,6 +444,6 @@ class Soccer(Task):
 
 def _check_teams(team_size: int, opponents: str) -> None:
     if team_size not in ROLES or isinstance(team_size, bool):
-        raise ConfigError(f"team_size={team_size!r} is invalid: use 1 (1 vs 1) or 2 (2 vs 2)")
+        raise ConfigError(f"team_size={team_size!r} is invalid: use 1 (1 vs 1), 2 (2 vs 2) or 3 (3 vs 3)")
     if opponents not in OPPONENTS:
         raise ConfigError(f"opponents={opponents!r} is invalid: use one of {', '.join(OPPONENTS)}")

@@ -10,14 +10,13 @@ the bits), which its scripted side plays too."""
 
 from __future__ import annotations
 
-import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ics_lab.errors import ConfigError
 from ics_lab.options import OptionSpec
-from ics_lab.tasks._soccer_moves import goalkeeper_action, sensed_striker_action, striker_action, towards
+from ics_lab.tasks._soccer_moves import goalkeeper_action, sensed_striker_action, striker_action, supporter_action
 from ics_lab.teacher import Teacher, View
 
 if TYPE_CHECKING:
@@ -73,26 +72,12 @@ class Goalkeeper(_SoccerTeacher):
 
 
 class Supporter(_SoccerTeacher):
-    """Keep ``distance`` behind the ball, in line with the opponents' goal, and out of the
-    way of a team-mate nearer the ball."""
+    """Keep 0.3 m behind the ball, in line with the opponents' goal, and out of the way of a
+    team-mate nearer the ball (``supporter_action``)."""
 
     name = "supporter"
     summary = "sees the pitch; keeps a distance behind the ball in line with the opponents' goal, clear of the striker"
-    DISTANCE = 0.3  # m behind the ball
 
     def advise(self, view: View) -> int | None:
         game, pose, ball = self._state(view)
-        goal = game.opp_goal(view.robot)
-        to_goal = math.hypot(goal[0] - ball[0], goal[1] - ball[1]) or 1.0
-        ux, uy = (goal[0] - ball[0]) / to_goal, (goal[1] - ball[1]) / to_goal
-        x, y = ball[0] - self.DISTANCE * ux, ball[1] - self.DISTANCE * uy
-        me = view.robot
-        mates = [k for k in range(len(game.players)) if k != me and game.side(k) == game.side(me)]
-        for k in mates:  # a team-mate near the spot: stand off to its side instead of crowding it
-            mx, my, _ = game.sim.pose(k)
-            if math.hypot(mx - x, my - y) < 0.15:
-                side = 1.0 if y <= my else -1.0
-                y = my - side * 0.2
-        x = max(-0.7, min(0.7, x))
-        y = max(-0.6, min(0.6, y))
-        return towards(pose, x, y, face=ball)
+        return supporter_action(pose, ball, game.opp_goal(view.robot), game.mate_poses(view.robot))

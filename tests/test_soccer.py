@@ -105,6 +105,118 @@ def test_a_ball_at_the_front_is_held_which_no_camera_or_ir_bit_sees():
     task.close()
 
 
+def test_a_ball_touching_the_side_is_sensed_by_the_touch_bits_which_nothing_else_senses():
+    """With ``touch``, the low side sensors tell a ball touching the body off its axis (the
+    camera does not see it there, nor does the mouth); a wall there trips the IR sensor above
+    too, and is not a ball. Between them, the mouth and the camera, a ball within 2 cm of the
+    body is sensed from -50 to +50 degrees."""
+    task = Soccer(np.random.default_rng(0), opponents="none", touch=True)
+    reach = 0.035 + task.sim.ball_radius
+    names = task.robots[0].bit_names
+    assert names[6:9] == ("ball.held", "ball.touch_left", "ball.touch_right")
+
+    def sensed(degrees: float, gap: float) -> dict[str, int]:
+        task.reset()
+        task.sim.reset([(0.0, 0.0, 0.0)])
+        a = math.radians(degrees)
+        task.sim.place_ball((reach + gap) * math.cos(a), (reach + gap) * math.sin(a))
+        bits = task.encoders[0].encode(task.sim.ir(0), task.sim.render(0), task.sim.mouth(0), task.sim.side_mouths(0))
+        return dict(zip(names, bits.tolist()))
+
+    for degrees in (40, -40):
+        plain = seen_by(Soccer(np.random.default_rng(0), opponents="none"), 0, [(0.0, 0.0, 0.0)],
+                        (reach * math.cos(math.radians(degrees)), reach * math.sin(math.radians(degrees))))
+        assert not plain["ball.seen"] and not plain["ball.held"]  # the blind spot of before
+        bits = sensed(degrees, 0.0)
+        assert (bits["ball.touch_left"], bits["ball.touch_right"]) == ((1, 0) if degrees > 0 else (0, 1))
+        assert bits["ball.seen"] == 0 and bits["ball.held"] == 0
+    for degrees in range(-50, 51, 10):
+        for gap in (0.0, 0.005, 0.01, 0.02):
+            bits = sensed(degrees, gap)
+            assert bits["ball.seen"] or bits["ball.held"] or bits["ball.touch_left"] or bits["ball.touch_right"], \
+                (degrees, gap)
+    assert not any(sensed(90, 0.0)[n] for n in ("ball.touch_left", "ball.touch_right"))
+    task.reset()
+    task.sim.reset([(0.0, 0.6, math.pi / 4)])  # the north wall at 45 degrees to the left, close
+    task.sim.place_ball(0.3, 0.0)
+    bits = dict(zip(names, task.encoders[0].encode(task.sim.ir(0), task.sim.render(0), task.sim.mouth(0),
+                                                   task.sim.side_mouths(0)).tolist()))
+    assert task.sim.side_mouths(0)[0] < 0.03 and bits["ball.touch_left"] == 0
+    task.close()
+
+
+def test_the_memory_bit_keeps_the_side_where_the_ball_was_last_sensed_until_a_kick_off():
+    task = Soccer(np.random.default_rng(0), opponents="none", ball_memory=True, touch=True)
+    names = task.robots[0].bit_names
+    assert names[6:10] == ("ball.held", "ball.touch_left", "ball.touch_right", "ball.was_left")
+    task.reset()
+
+    def look(ball: tuple[float, float]) -> dict[str, int]:
+        task.sim.reset([(0.0, 0.0, 0.0)])
+        task.sim.place_ball(*ball)
+        bits = task.encoders[0].encode(task.sim.ir(0), task.sim.render(0), task.sim.mouth(0), task.sim.side_mouths(0))
+        return dict(zip(names, bits.tolist()))
+
+    assert look((0.4, 0.0))["ball.was_left"] == 0
+    assert look((0.4, 0.15))["ball.left"] == 1  # seen on the left
+    gone = look((-0.4, 0.0))  # then behind the robot: out of sight
+    assert gone["ball.seen"] == 0 and gone["ball.was_left"] == 1
+    assert look((-0.3, 0.3))["ball.was_left"] == 1
+    assert look((0.4, -0.15))["ball.right"] == 1 and look((-0.4, 0.0))["ball.was_left"] == 0  # seen right: 0
+    look((0.4, 0.15))
+    task.kickoff()
+    assert look((-0.4, 0.0))["ball.was_left"] == 0  # a kick-off forgets it
+    task.close()
+
+
+def test_the_sensing_striker_turns_to_a_touching_ball_and_looks_for_a_lost_one_where_it_went():
+    from ics_lab.tasks._soccer_moves import sensed_striker_action
+
+    task = Soccer(np.random.default_rng(0), opponents="none", ball_memory=True, touch=True)
+    unseen = dict.fromkeys(task.robots[0].bit_names, 0)
+    assert sensed_striker_action(unseen) == SPIN_RIGHT  # nothing remembered on the left
+    assert sensed_striker_action({**unseen, "ball.was_left": 1}) == SPIN_LEFT
+    assert sensed_striker_action({**unseen, "ball.touch_right": 1, "ball.was_left": 1}) == SPIN_RIGHT
+    assert sensed_striker_action({**unseen, "ball.touch_left": 1}) == SPIN_LEFT
+    old = dict.fromkeys(Soccer(np.random.default_rng(0), opponents="none").robots[0].bit_names, 0)
+    assert sensed_striker_action(old) == SPIN_LEFT  # without the new bits, as before
+    task.close()
+
+
+def test_credit_leaves_the_opponents_dribbling_out_of_a_cooperative_sides_shaping():
+    """The ball moved towards the blue goal by a yellow robot: without credit the blue side is
+    charged for it (PROGRESS per metre), with credit only its own approach to the ball counts."""
+    paid = {}
+    for credit in (False, True):
+        task = Soccer(np.random.default_rng(0), noise=0.0, credit=credit)
+        task.reset()
+        task.sim.reset([(-0.6, 0.5, math.pi), (0.058, 0.0, math.pi)])  # yellow touching the ball, facing blue's goal
+        task.sim.place_ball(0.0, 0.0)
+        task.last_toucher = 1
+        ball, gaps = task.ball(), task._ball_gaps()
+        reward = float(task.step((SPIN_LEFT,)).reward[0])
+        gx = -GOAL_LINE
+        came = math.hypot(ball[0] - gx, ball[1]) - math.hypot(task.ball()[0] - gx, task.ball()[1])
+        assert task.last_toucher == 1 and came > 0.005  # pushed towards blue's own goal
+        approach = 200.0 * (gaps[0] - task._ball_gaps()[0])
+        paid[credit] = reward - approach
+        task.close()
+    assert paid[True] == pytest.approx(0.0, abs=1e-9) and paid[False] < -2.0
+
+
+def test_3v3_has_a_striker_a_supporter_and_a_goalkeeper_and_the_scripted_supporter_keeps_behind_the_ball():
+    task = Soccer(np.random.default_rng(0), team_size=3, episode_steps=40)
+    assert [r.name for r in task.robots] == ["blue_striker", "blue_supporter", "blue_goalkeeper"]
+    assert [task.role(i) for i in range(3, 6)] == ["striker", "supporter", "goalkeeper"]
+    assert "mate.seen" in task.robots[0].bit_names
+    task.reset()
+    for _ in range(40):
+        task.step((SPIN_LEFT,) * 3)
+    x, _, _ = task.sim.pose(4)  # yellow's supporter attacks -x: it keeps on the +x side of the ball
+    assert x > task.ball()[0] + 0.1
+    task.close()
+
+
 def test_a_team_mate_and_an_opponent_are_told_apart():
     task = four()
     mate_ahead = [(0.0, 0.0, 0.0), (0.25, 0.0, math.pi), (-0.5, 0.5, 0.0), (-0.5, -0.5, 0.0)]
@@ -269,7 +381,7 @@ def test_a_seed_fixes_the_episode_and_the_run_table(tmp_path):
     assert any(not np.array_equal(np.asarray(a[k]), np.asarray(c[k])) for k in a if k not in ("seed", "run_id"))
 
 
-@pytest.mark.parametrize("team_size", [1, 2])
+@pytest.mark.parametrize("team_size", [1, 2, 3])
 @pytest.mark.parametrize("opponents", ["none", "scripted", "learners"])
 def test_every_team_size_and_kind_of_opponent_constructs_and_steps(team_size, opponents):
     task = Soccer(np.random.default_rng(0), team_size=team_size, opponents=opponents, episode_steps=15)
@@ -312,7 +424,7 @@ def test_shaping_pays_the_approach_to_the_ball():
 
 
 def test_bad_options_name_the_option():
-    for options, name in (({"team_size": 3}, "team_size"), ({"opponents": "robots"}, "opponents"),
+    for options, name in (({"team_size": 4}, "team_size"), ({"opponents": "robots"}, "opponents"),
                           ({"reward": "greedy"}, "reward"), ({"episode_steps": 0}, "episode_steps"),
                           ({"opponent_speed": 0.0}, "opponent_speed"), ({"control_hz": 0.5}, "control_hz")):
         with pytest.raises(ConfigError, match=name):

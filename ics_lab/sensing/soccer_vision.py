@@ -19,7 +19,10 @@ The objects are named from the robot's side: ``ball``, ``own_goal``, ``opp_goal`
 ``mate`` (a team-mate: the own team's colour) and ``opp`` (an opponent). Which colour is
 which depends on the robot's side ("blue" defends the blue goal and wears magenta).
 ``SoccerEncoder`` adds the IR levels of the wall_follow encoder (walls and robots close)
-and ``ball.held`` from the mouth sensor (a ball touching the robot's front).
+and ``ball.held`` from the mouth sensor (a ball touching the robot's front); with side mouth
+sensors, ``ball.touch_left`` and ``ball.touch_right`` (a ball touching the body off its axis,
+where the camera does not see it); and with ``memory``, ``ball.was_left`` (where the ball was
+last sensed).
 """
 
 from __future__ import annotations
@@ -98,26 +101,68 @@ class SoccerVision(Encoder):
 
 
 class SoccerEncoder(Encoder):
-    """The IR levels (``IrLevels``, or none), then ``ball.held``, then the soccer vision bits.
+    """The IR levels (``IrLevels``, or none), then ``ball.held``, the side touches and the
+    memory bit (when asked for), then the soccer vision bits.
 
     ``ball.held``: the ball is in the robot's mouth, touching its front, which neither the
     camera (the body hides it) nor the IR ring (it looks over a golf ball) can see. It reads
     the mouth sensor (``World(mouth=True)``, low at the front): nearer than ``HELD``, while
     the front IR sensors (``front``: their indices in the IR readings) see nothing within
-    ``HELD_CLEAR``, for a wall or a robot there trips them too."""
+    ``HELD_CLEAR``, for a wall or a robot there trips them too.
+
+    ``sides`` (the indices of the IR sensors above the two side mouth sensors of
+    ``World(side_mouths=A)``, left then right): ``ball.touch_left`` / ``ball.touch_right``,
+    the low sensor on that side nearer than ``TOUCH_NEAR`` while the IR sensor above it sees
+    nothing within ``HELD_CLEAR``: something low, the ball, touching the body there.
+
+    ``memory``: ``ball.was_left``, 1 while the last sighting of the ball (the camera's left
+    third, or a touch on the left) was on the left, 0 after one in the centre or on the right,
+    or a held ball; ``reset`` forgets it (0), as at a kick-off. It is the one bit of state an
+    encoder keeps: a ball lost from view can be looked for on the side it went."""
 
     needs_camera = True
     HELD = 0.01  # m from the rim to the ball
     HELD_CLEAR = 0.03  # m: nothing this near the upper front sensors
+    TOUCH_NEAR = 0.03  # m from the rim to the ball, for a side touch
 
-    def __init__(self, ir: IrLevels | None, vision: SoccerVision, front: Sequence[int]) -> None:
+    def __init__(self, ir: IrLevels | None, vision: SoccerVision, front: Sequence[int],
+                 sides: Sequence[int] | None = None, memory: bool = False) -> None:
         self.ir, self.vision = ir, vision
         self._front = np.asarray(front, dtype=int)
-        self.names = (ir.names if ir is not None else ()) + ("ball.held",) + vision.names
+        self._sides = None if sides is None else np.asarray(sides, dtype=int)
+        self.memory = bool(memory)
+        self._was_left = 0
+        own = ("ball.held",) + (("ball.touch_left", "ball.touch_right") if sides is not None else ()) + \
+              (("ball.was_left",) if memory else ())
+        self.names = (ir.names if ir is not None else ()) + own + vision.names
+        ball = vision.objects.index("ball") if "ball" in vision.objects else None
+        self._ball = None if ball is None else 5 * ball  # the ball's seen bit among the vision bits
 
-    def encode(self, ir: np.ndarray, image: np.ndarray | None = None, mouth: float | None = None) -> np.ndarray:
+    def reset(self) -> None:
+        """Forget where the ball was (``ball.was_left`` 0)."""
+        self._was_left = 0
+
+    def encode(self, ir: np.ndarray, image: np.ndarray | None = None, mouth: float | None = None,
+               side_mouths: np.ndarray | None = None) -> np.ndarray:
         if mouth is None:
             raise ConfigError("the soccer encoder needs the mouth sensor's range: make the world with mouth=True")
-        held = np.array([mouth < self.HELD and bool((ir[self._front] >= self.HELD_CLEAR).all())], dtype=np.uint8)
+        own = [mouth < self.HELD and bool((ir[self._front] >= self.HELD_CLEAR).all())]
+        if self._sides is not None:
+            if side_mouths is None:
+                raise ConfigError("this soccer encoder needs the side mouth sensors' ranges: make the world with "
+                                  "side_mouths=ANGLE")
+            own += [side_mouths[k] < self.TOUCH_NEAR and ir[self._sides[k]] >= self.HELD_CLEAR for k in (0, 1)]
         seen = self.vision.encode(None, image)
-        return np.concatenate([held, seen] if self.ir is None else [self.ir.encode(ir), held, seen])
+        if self.memory:
+            left = right = False
+            if self._ball is not None and seen[self._ball]:
+                left, right = bool(seen[self._ball + 1]), not seen[self._ball + 1]
+            if self._sides is not None:
+                left, right = left or own[1], right or own[2]
+            if own[0] or right:
+                self._was_left = 0
+            elif left:
+                self._was_left = 1
+            own.append(self._was_left)
+        own = np.array(own, dtype=np.uint8)
+        return np.concatenate([own, seen] if self.ir is None else [self.ir.encode(ir), own, seen])

@@ -12,6 +12,9 @@ ball and says which goal it is in. Arenas without them are simulated as before.
 ``mouth=True`` gives every robot one more rangefinder, low at its front (``MOUTH_*``):
 the IR ring sits above a golf ball and the camera cannot see one that touches the
 body, so a robot that pushes the ball knows it only from this sensor (``World.mouth``).
+``side_mouths=A`` adds two more at the same height, turned A degrees to the left and to the
+right (``World.side_mouths``): a ball touching the body off its axis, which the camera does
+not see either.
 """
 
 from __future__ import annotations
@@ -177,7 +180,7 @@ class World:
     def __init__(self, arena: str = "square", n_robots: int = 1, *, control_hz: float = 10.0,
                  robot_model: str | Path | None = None, camera: tuple[int, int] | None = None,
                  robot_rgba: list[tuple[float, float, float, float] | None] | None = None,
-                 mouth: bool = False) -> None:
+                 mouth: bool = False, side_mouths: float | None = None) -> None:
         path = arena_path(arena)
         self.arena_name = Path(path).stem
         self.mjcf = _load(path, "arena")
@@ -206,8 +209,8 @@ class World:
                     raise FileFormatError(f"{robot_file}: robot colours need the robot's visible body geom named shell, "
                                           "like models/diffdrive/diffdrive.xml")
                 shell.rgba = robot_rgba[i]
-            if mouth:
-                self._add_mouth(robot, robot_file)
+            if mouth or side_mouths is not None:
+                self._add_mouth(robot, robot_file, side_mouths)
             frame = self.mjcf.worldbody.attach(robot)
             frame.add("freejoint")  # named "robot<i>/" by mjcf
             self.robots.append(robot)
@@ -240,7 +243,10 @@ class World:
         self._ir_sites = [np.array([m.sensor_objid[j] for j in ids]) for ids in sensor_ids]
         self._ir_sites = [slice(int(s[0]), int(s[-1]) + 1) if (np.diff(s) == 1).all() else s for s in self._ir_sites]
         self._mouth = [int(m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"robot{i}/mouth")])
-                       for i in range(n_robots)] if mouth else None
+                       for i in range(n_robots)] if mouth or side_mouths is not None else None
+        self._side_mouths = [np.array([m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, f"robot{i}/{n}")]
+                                       for n in ("mouth_left", "mouth_right")])
+                             for i in range(n_robots)] if side_mouths is not None else None
         self.has_ball = ball is not None
         if self.has_ball:
             joint = self.physics.bind(ball.freejoint).element_id
@@ -285,14 +291,30 @@ class World:
         raw = float(self.data.sensordata[self._mouth[robot]])
         return IR_RANGE if raw < 0.0 or raw >= IR_RANGE + IR_SITE_INSET else min(max(raw - IR_SITE_INSET, 0.0), IR_RANGE)
 
+    def side_mouths(self, robot: int = 0) -> np.ndarray:
+        """The left and right low sensors' ranges in metres from the body's rim, read like
+        ``ir`` (a world made with ``side_mouths=A``)."""
+        if self._side_mouths is None:
+            raise UsageError("this world has no side mouth sensors: make it with side_mouths=ANGLE")
+        raw = self.data.sensordata[self._side_mouths[robot]]
+        near = np.minimum(np.maximum(raw - IR_SITE_INSET, 0.0), IR_RANGE)
+        return np.where((raw < 0.0) | (raw >= IR_RANGE + IR_SITE_INSET), IR_RANGE, near)
+
     @staticmethod
-    def _add_mouth(robot: mjcf.RootElement, robot_file: Path) -> None:
+    def _add_mouth(robot: mjcf.RootElement, robot_file: Path, side_mouths: float | None = None) -> None:
         chassis = robot.find("body", "chassis")
         if chassis is None:
             raise FileFormatError(f"{robot_file}: a mouth sensor needs the robot's body named chassis, like "
                                   "models/diffdrive/diffdrive.xml")
-        site = chassis.add("site", name="mouth", pos=MOUTH_POS, zaxis=(1, 0, 0), size=(0.002,), group=4)
-        robot.sensor.add("rangefinder", name="mouth", site=site, cutoff=IR_RANGE + IR_SITE_INSET)
+        sensors = [("mouth", 0.0)]
+        if side_mouths is not None:
+            sensors += [("mouth_left", math.radians(side_mouths)), ("mouth_right", -math.radians(side_mouths))]
+        reach = MOUTH_POS[0]  # from the body's centre, as the front one
+        for name, angle in sensors:
+            c, s = math.cos(angle), math.sin(angle)
+            site = chassis.add("site", name=name, pos=(reach * c, reach * s, MOUTH_POS[2]), zaxis=(c, s, 0.0),
+                               size=(0.002,), group=4)
+            robot.sensor.add("rangefinder", name=name, site=site, cutoff=IR_RANGE + IR_SITE_INSET)
 
     def ir_rays(self, robot: int = 0, ranges: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each IR ray's start point on the body's rim (IR_SITE_INSET ahead of its site) and unit
