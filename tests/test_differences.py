@@ -21,6 +21,8 @@ from ics_lab.mining.differences import (
     condition_states,
     condition_text,
     differences,
+    group_differences,
+    group_report,
     report,
     short_condition_text,
 )
@@ -299,6 +301,91 @@ def test_learners_of_other_shapes_are_refused():
         differences([a, four], BITS, ACTIONS)
 
 
+# -- between two groups ------------------------------------------------------------------------
+
+
+def _answering(action: int, noise: int = -1) -> XCS:
+    """A learner that answers every state with ``action``, and the state 000 with ``noise`` too
+    where given (a rule of its own, specific to 000, predicting more)."""
+    rules = [(*ANY, action, 500.0, 1.0, 0.9, 2, 30)]
+    if noise >= 0:
+        rules.append((0b111, 0b000, noise, 900.0, 1.0, 0.9, 1, 30))
+    return _learner(rules)
+
+
+def test_a_state_two_groups_answer_apart_is_significant_and_seed_noise_is_not():
+    """Five seeds a group: all of the first answer forward, all of the second spin_left (a
+    difference between the conditions); at the state 000 each learner of both groups answers
+    its own way (seed noise). Fisher's exact test with Holm's correction over the states tested
+    finds the first, not the second; the pairs between the groups differ in all pairs there."""
+    first = [_answering(0, noise) for noise in (0, 1, 2, 1, 0)]
+    second = [_answering(1, noise) for noise in (2, 0, 1, 2, 0)]
+    states = [_state("100"), _state("110"), _state("000")]
+    found = group_differences(first, second, BITS, ACTIONS, states, groups=("coop", "comp"))
+    assert (found.n_states, found.n_visits) == (3, 3) and len(found.states) == 3
+    best = found.states[0]
+    assert best.between == 1.0 and best.within == 0.0
+    assert best.p == pytest.approx(2 / 252)  # Fisher's exact test of [[5, 0], [0, 5]]: 2 of C(10, 5) tables
+    assert best.adjusted == pytest.approx(min(1.0, 3 * 2 / 252))  # Holm over three states
+    noisy = next(t for t in found.states if t.value == 0)
+    assert noisy.p > 0.5 and noisy.adjusted > 0.5 and noisy not in found.significant(found.states)
+    assert len(found.significant(found.states)) == 2
+    assert found.answers_text(best) == "coop: forward 5; comp: spin_left 5"
+    # the rules: every learner holds its ANY rule reliably, so forward-anywhere is 5 of 5 against 0 of 5
+    assert found.n_rules == 5 and [t.action for t in found.rules[:2]] == [0, 1]
+    assert found.answers_text(found.rules[0]) == "coop 5 of 5, comp 0 of 5"
+    text = group_report(found)
+    assert text.startswith("coop (5 learners) against comp (5 learners)")
+    assert "Holm-adjusted" in text and "states: 3 distinct states compared (3 visits); tested" in text
+    assert "significant: 2" in text and "p 0.0079" in text
+    bh = group_differences(first, second, BITS, ACTIONS, states, groups=("coop", "comp"), correction="bh")
+    assert bh.states[0].adjusted <= best.adjusted and "Benjamini-Hochberg" in group_report(bh)
+    again = group_differences(first, second, BITS, ACTIONS, states, groups=("coop", "comp"))
+    assert again == found  # nothing random
+
+
+def test_groups_of_learners_that_differ_only_by_seed_show_nothing():
+    """Both groups drawn from one condition: each learner answers its own way everywhere."""
+    learners = [_answering(k % 3) for k in range(10)]
+    found = group_differences(learners[::2], learners[1::2], BITS, ACTIONS, [_state("100"), _state("010")])
+    assert found.significant(found.states) == [] and found.significant(found.rules) == []
+    assert all(t.adjusted > 0.05 for t in found.states + found.rules)
+
+
+def test_the_exact_test_and_the_corrections_match_their_definitions():
+    from scipy.stats import fisher_exact, false_discovery_control
+
+    from ics_lab.analysis.stats import benjamini_hochberg, exact_2xk
+
+    for table in ([[3, 1], [1, 3]], [[10, 0], [0, 10]], [[7, 3], [2, 8]], [[5, 5], [5, 5]], [[0, 4], [0, 6]]):
+        (a, b), (c, d) = table
+        assert exact_2xk([a, b], [c, d]) == pytest.approx(fisher_exact(table).pvalue, rel=1e-12)
+    # 2 x 3, by brute force over every way of choosing the first row's 4 learners out of 8
+    from itertools import combinations
+    labels = [0, 0, 1, 1, 1, 2, 2, 2]
+    observed = [2, 0, 2]  # the first row: two of kind 0, two of kind 2
+
+    def weight(row):
+        from math import comb
+        return comb(2, row[0]) * comb(3, row[1]) * comb(3, row[2])
+
+    rows = [tuple(sum(labels[i] == k for i in chosen) for k in range(3)) for chosen in combinations(range(8), 4)]
+    expected = sum(1 for row in rows if weight(row) <= weight(observed)) / len(rows)
+    assert exact_2xk(observed, [0, 3, 1]) == pytest.approx(expected)
+    p = [0.01, 0.04, 0.03, 0.2]
+    assert benjamini_hochberg(p + [float("nan")])[:4] == pytest.approx(false_discovery_control(p))
+    with pytest.raises(ValueError):
+        exact_2xk([1, 2], [3])
+
+
+def test_groups_too_small_or_a_correction_unknown_are_refused():
+    one = [_answering(0), _answering(0)]
+    with pytest.raises(InputError, match="two or more learners in each"):
+        group_differences(one[:1], one, BITS, ACTIONS, [])
+    with pytest.raises(InputError, match="correction 'bonferroni'"):
+        group_differences(one, one, BITS, ACTIONS, [], correction="bonferroni")
+
+
 # -- the command ------------------------------------------------------------------------
 
 
@@ -388,3 +475,27 @@ def test_populations_of_different_bits_say_which_bit_differs(capsys, tmp_path):
     run(RunSpec("wall_follow", problems=1, task_options={"episode_steps": 10, "ir_sensors": "left,right"}), two,
         durable=False)
     _fails(capsys, [str(six), str(two)], "not of the same bits", "six has 24 bits and two 8")
+
+
+def test_the_command_compares_two_groups_of_runs(capsys, tmp_path):
+    runs = {}
+    for teacher in ("oracle", "none"):
+        runs[teacher] = []
+        for seed in (0, 1, 2):
+            out = tmp_path / f"{teacher}-s{seed}"
+            run(RunSpec("woods2", teacher=teacher, seed=seed, problems=15), out, durable=False)
+            runs[teacher].append(str(out))
+    argv = ["differences", "--group", "taught", *runs["oracle"], "--group", "untaught", *runs["none"],
+            "--episodes", "1", "--limit", "2", "--min-experience", "2"]
+    assert cli.main(argv) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("taught (3 learners) against untaught (3 learners)")
+    assert "Fisher's exact test" in out and "states by adjusted p (top 2 of" in out
+    assert cli.main(argv) == 0 and capsys.readouterr().out == out  # the same report again
+    assert cli.main(argv + ["--correction", "bh"]) == 0 and "Benjamini-Hochberg" in capsys.readouterr().out
+    _fails(capsys, ["--group", "taught", *runs["oracle"]], "--group was given 1 time")
+    _fails(capsys, ["--group", "taught", runs["oracle"][0], "--group", "untaught", *runs["none"]],
+           "--group taught", "two or more runs")
+    _fails(capsys, ["--group", "a", *runs["oracle"], "--group", "a", *runs["none"]], "both groups are named 'a'")
+    _fails(capsys, [runs["oracle"][0], "--group", "a", *runs["oracle"], "--group", "b", *runs["none"]], "not both")
+    _fails(capsys, [*runs["oracle"], "--correction", "bh"], "--correction applies to two --group only")

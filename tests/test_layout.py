@@ -21,7 +21,7 @@ ALLOWED = {
     "checks": {"errors", "plugins", "task", "teacher"},
     "xcs": {"errors", "files"},
     "ics": {"errors", "teacher", "xcs"},
-    "mining": {"errors", "files", "xcs"},
+    "mining": {"errors", "files", "xcs", "analysis"},
     "sensing": {"errors"},
     "sim": {"errors", "assets"},
     "display": {"errors", "task", "xcs"},

@@ -1,12 +1,15 @@
-"""Statistics for comparing teachers: bootstrap intervals (of a mean, a difference and a ratio of
-means), Mann-Whitney U with effect sizes, Holm.
+"""Statistics for comparing teachers and learned programs: bootstrap intervals (of a mean, a
+difference and a ratio of means), Mann-Whitney U with effect sizes, Fisher's exact test of a
+2 x k table (Freeman-Halton), Holm and Benjamini-Hochberg.
 
 Every function is deterministic: the bootstrap draws from its own seeded generator.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Sequence
+from functools import lru_cache
 
 import numpy as np
 
@@ -130,3 +133,54 @@ def holm(pvalues: np.ndarray | list[float]) -> np.ndarray:
         running = max(running, min(1.0, (m - rank) * p[i]))
         adjusted[i] = running
     return adjusted
+
+
+def benjamini_hochberg(pvalues: np.ndarray | list[float]) -> np.ndarray:
+    """Benjamini and Hochberg's step-up adjustment (the false discovery rate) of a family of
+    p-values (NaNs stay NaN)."""
+    p = np.asarray(pvalues, dtype=float)
+    adjusted = np.full(p.shape, np.nan)
+    valid = np.flatnonzero(~np.isnan(p))
+    order = valid[np.argsort(p[valid], kind="stable")]
+    m = len(order)
+    running = 1.0
+    for rank in range(m - 1, -1, -1):
+        i = order[rank]
+        running = min(running, m * p[i] / (rank + 1))
+        adjusted[i] = running
+    return adjusted
+
+
+def exact_2xk(first: Sequence[int], second: Sequence[int]) -> float:
+    """Fisher's exact test of a 2 x k table of counts (Freeman and Halton's extension to k
+    columns), two-sided: with every margin fixed, the first row follows the multivariate
+    hypergeometric law, and the p-value is the probability of the tables no more likely than
+    the one given. Computed in exact integers; 1.0 where a margin leaves one table only."""
+    if len(first) != len(second) or not first:
+        raise ValueError(f"a 2 x k table needs two rows of k >= 1 counts, got {len(first)} and {len(second)}")
+    if any(a < 0 or b < 0 for a, b in zip(first, second)):
+        raise ValueError("a table of counts has no negative cells")
+    key = tuple(sorted((int(a) + int(b), int(a)) for a, b in zip(first, second) if a + b > 0))
+    return _exact_2xk(key)
+
+
+@lru_cache(maxsize=65536)
+def _exact_2xk(columns: tuple[tuple[int, int], ...]) -> float:
+    totals = [c for c, _ in columns]
+    size = sum(a for _, a in columns)  # the first row's total
+    observed = math.prod(math.comb(c, a) for c, a in columns)
+    tail = sum(totals)
+    rest = [sum(totals[j:]) for j in range(len(totals))] + [0]  # the column totals from j on
+    more = 0  # the tables' weights (products of binomials) no larger than the observed one's
+
+    def walk(j: int, left: int, weight: int) -> None:
+        nonlocal more
+        if j == len(totals):
+            if left == 0 and weight <= observed:
+                more += weight
+            return
+        for a in range(max(0, left - rest[j + 1]), min(totals[j], left) + 1):
+            walk(j + 1, left - a, weight * math.comb(totals[j], a))
+
+    walk(0, size, 1)
+    return min(1.0, more / math.comb(tail, size))

@@ -119,8 +119,8 @@ def add_agree(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_differences(args: argparse.Namespace) -> int:
-    from ics_lab.populations.differences import population_differences
-    from ics_lab.mining.differences import Reliability, report
+    from ics_lab.populations.differences import between_groups, population_differences
+    from ics_lab.mining.differences import Reliability, group_report, report
 
     if args.limit < 0:
         raise ConfigError(f"--limit {args.limit}: use a number >= 0")
@@ -128,9 +128,18 @@ def cmd_differences(args: argparse.Namespace) -> int:
         raise ConfigError(f"--min-experience {args.min_experience}: use an integer >= 0")
     if args.max_error is not None and not (args.max_error > 0 and math.isfinite(args.max_error)):
         raise ConfigError(f"--max-error {args.max_error}: use a finite number > 0 (a reliable rule's error is below it)")
+    reliability = Reliability(args.min_experience, args.max_error)
+    if args.group:
+        if args.populations:
+            raise ConfigError(f"give populations ({' '.join(args.populations)}) or two --group, not both")
+        found = between_groups(args.group, task=args.task, options=args.option, robot=args.robot,
+                               episodes=args.episodes, reliability=reliability, correction=args.correction)
+        print(group_report(found, limit=args.limit, full=args.full))
+        return 0
+    if args.correction != "holm":
+        raise ConfigError("--correction applies to two --group only")
     found = population_differences(args.populations, task=args.task, options=args.option, robot=args.robot,
-                                   episodes=args.episodes,
-                                   reliability=Reliability(args.min_experience, args.max_error))
+                                   episodes=args.episodes, reliability=reliability)
     print(report(found, limit=args.limit, full=args.full))
     return 0
 
@@ -143,8 +152,17 @@ def add_differences(sub: argparse._SubParsersAction) -> None:
                         "fitness), and sensor states they answer with different greedy actions (grouped by the "
                         "answers, written as the few shared bits that tell the group from the other states; --full: "
                         "every bit they share). Bit and action names come from the run folders' run.json, else from "
-                        "--task. A run folder of several robots stands for each of its robots unless --robot names one.")
-    df.add_argument("populations", nargs="+", metavar="POPULATION", help="population.npz files or run folders")
+                        "--task. A run folder of several robots stands for each of its robots unless --robot names "
+                        "one. With two --group (a condition's runs, a seed each), the states and rules whose answers "
+                        "differ between the groups more than between the seeds of one group: Fisher's exact test "
+                        "of each, corrected for the number tested (--correction).")
+    df.add_argument("populations", nargs="*", metavar="POPULATION", help="population.npz files or run folders")
+    df.add_argument("--group", action="append", nargs="+", default=[], metavar="NAME_OR_RUN",
+                    help="a group to compare: its name, then its runs (population files or run folders, one seed "
+                    "each); give it twice, e.g. --group cooperative runs/coop/* --group competitive runs/comp/*")
+    df.add_argument("--correction", choices=("holm", "bh"), default="holm",
+                    help="with --group: Holm's (the family-wise error, default) or Benjamini-Hochberg's (the false "
+                    "discovery rate) correction for the number of states, and of rules, tested")
     df.add_argument("--task", default=None, metavar="TASK",
                     help="the populations' task (default: the one their run.json names)")
     add_task_option(df, "a task option (default: the first run's options)")

@@ -50,6 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ics_lab.analysis.stats import benjamini_hochberg, exact_2xk, holm
 from ics_lab.errors import InputError
 from ics_lab.mining.agreement import distinct_states, greedy_actions
 from ics_lab.xcs import XCS
@@ -489,4 +490,198 @@ def report(found: Differences, limit: int = 10, full: bool = False) -> str:
         lines += ["", f"situations answered differently (top {min(limit, len(found.states))} of {len(found.states)} "
                   f"groups, by visits; by {told}):"]
         lines += [f"  {found.state_summary(d, full)}" for d in found.states[:limit]]
+    return "\n".join(lines)
+
+
+# -- between two groups of learners ---------------------------------------------------------------
+#
+# Two learners of different seeds differ in many states and rules by chance: a difference between
+# two conditions (cooperative and competitive rewards, say) means something only where the answers
+# of learners of different conditions differ more than those of learners of one condition. So each
+# state (and each rule) is tested on its own: the learners' answers there (a state: the set of
+# greedy actions, or no rule; a rule: held reliably or not) in a 2 x k table of condition by answer,
+# and Fisher's exact test of that table (Freeman-Halton; the exact law of the condition labels
+# exchanged among the learners with every margin fixed). The p-values are corrected for the number
+# of states (and, apart, rules) tested: those that not every learner answers alike (a state or rule
+# that all answer alike has p = 1 under any labels, and is counted among the states compared). Each
+# test also reports the share of the pairs of learners of different conditions that answer
+# differently ("between") and that of pairs of one condition ("within").
+
+CORRECTIONS = ("holm", "bh")
+
+
+@dataclass(frozen=True)
+class GroupTest:
+    """One state or rule compared between two groups. ``answers``: per learner (the first group's,
+    then the second's), the greedy actions (a state; None: no rule) or whether it holds the rule
+    reliably (a rule); ``between``/``within``: the share of the pairs of learners of different
+    groups / of one group whose answers differ; ``p``: Fisher's exact test; ``adjusted``: after the
+    correction; ``visits``: how often a state was met (a rule: 0)."""
+
+    care: int
+    value: int
+    action: int | None  # a rule's action; None for a state
+    answers: tuple
+    between: float
+    within: float
+    p: float
+    adjusted: float
+    visits: int = 0
+
+
+@dataclass(frozen=True)
+class GroupDifferences:
+    """What ``group_differences`` found, with the names to write it in."""
+
+    groups: tuple[str, str]
+    sizes: tuple[int, int]
+    bit_names: tuple[str, ...]
+    action_names: tuple[str, ...]
+    correction: str
+    alpha: float
+    n_states: int  # distinct states compared
+    n_visits: int
+    states: tuple[GroupTest, ...]  # the states tested (answered differently by some learners), ranked
+    n_rules: int  # rules held reliably by at least one learner
+    rules: tuple[GroupTest, ...]  # the rules tested (held reliably by some, not all), ranked
+
+    def significant(self, tests: Sequence[GroupTest]) -> list[GroupTest]:
+        """Tests below ``alpha`` after the correction, where pairs of different groups differ more."""
+        return [t for t in tests if t.adjusted < self.alpha and t.between > t.within]
+
+    def answers_text(self, test: GroupTest) -> str:
+        """E.g. "cooperative: spin_left 7, forward 3; competitive: back 6, spin_left 4" (a state) or
+        "cooperative 8 of 10, competitive 0 of 10" (a rule)."""
+        first = self.sizes[0]
+        halves = (test.answers[:first], test.answers[first:])
+        if test.action is not None:
+            return ", ".join(f"{g} {sum(h)} of {len(h)}" for g, h in zip(self.groups, halves))
+        parts = []
+        for group, half in zip(self.groups, halves):
+            counts: dict[str, int] = {}
+            for answer in half:
+                text = action_text(answer, self.action_names)
+                counts[text] = counts.get(text, 0) + 1
+            ranked = sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))
+            parts.append(f"{group}: " + ", ".join(f"{text} {n}" for text, n in ranked))
+        return "; ".join(parts)
+
+    def test_summary(self, test: GroupTest, full: bool = False) -> str:
+        if test.action is None:
+            what = condition_text(test.care, test.value, self.bit_names) if full else \
+                short_condition_text(test.care, test.value, self.bit_names)
+            where = f" [met {test.visits} time{'s' if test.visits != 1 else ''}]"
+        else:
+            what = (condition_text(test.care, test.value, self.bit_names) if full else
+                    short_condition_text(test.care, test.value, self.bit_names, count_zeros=True))
+            what += f" -> {self.action_names[test.action]}"
+            where = ""
+        return (f"{what}: {self.answers_text(test)}; pairs differing between {test.between:.2f}, within "
+                f"{test.within:.2f}; p {test.p:.2g}, adjusted {test.adjusted:.2g}{where}")
+
+
+def _pair_shares(answers: Sequence, first: int) -> tuple[float, float]:
+    """The share of the pairs of learners from different groups, and from one group, whose answers differ."""
+    n = len(answers)
+    between = within = nb = nw = 0
+    for i in range(n):
+        for j in range(i + 1, n):
+            differ = answers[i] != answers[j]
+            if (i < first) != (j < first):
+                between, nb = between + differ, nb + 1
+            else:
+                within, nw = within + differ, nw + 1
+    return between / nb if nb else 0.0, within / nw if nw else 0.0
+
+
+def _table(answers: Sequence, first: int) -> tuple[list[int], list[int]]:
+    kinds = list(dict.fromkeys(answers))
+    return ([sum(a == k for a in answers[:first]) for k in kinds],
+            [sum(a == k for a in answers[first:]) for k in kinds])
+
+
+def _adjust(pvalues: list[float], correction: str) -> np.ndarray:
+    if not pvalues:
+        return np.zeros(0)
+    return holm(pvalues) if correction == "holm" else benjamini_hochberg(pvalues)
+
+
+def group_differences(first: Sequence[XCS], second: Sequence[XCS], bit_names: Sequence[str],
+                      action_names: Sequence[str], states: Sequence[np.ndarray], groups: tuple[str, str] = ("A", "B"),
+                      reliability: Reliability = Reliability(), correction: str = "holm",
+                      alpha: float = 0.05) -> GroupDifferences:
+    """The states and rules whose answers differ between two groups of learners more than within
+    them (the comment above): each tested by Fisher's exact test and corrected (``holm`` or
+    ``bh``, Benjamini-Hochberg) over the states, and apart over the rules, tested; ranked by the
+    adjusted p-value, then by how much more the pairs between the groups differ than those within."""
+    if correction not in CORRECTIONS:
+        raise InputError(f"correction {correction!r} is unknown: use one of {', '.join(CORRECTIONS)}")
+    if len(first) < 2 or len(second) < 2:
+        raise InputError(f"comparing two groups needs two or more learners in each (seeds of one condition), got "
+                         f"{len(first)} and {len(second)}")
+    learners = list(first) + list(second)
+    n_bits = _n_bits(learners)
+    if len(bit_names) != n_bits:
+        raise InputError(f"{len(bit_names)} bit names for learners of {n_bits} bits: give one name per input bit")
+    for x in learners:
+        if x.n_actions != len(action_names):
+            raise InputError(f"a learner has {x.n_actions} actions but {len(action_names)} action names are given: "
+                             "compare populations of one task")
+    k = len(first)
+    distinct, counts = distinct_states(states)
+    state_rows = []
+    for bits, count in zip(distinct, counts):
+        answers = tuple(greedy_actions(x, bits) for x in learners)
+        if all(a == answers[0] for a in answers[1:]):
+            continue
+        care = (1 << n_bits) - 1
+        value = sum(1 << i for i in range(n_bits) if bits[i])
+        state_rows.append((care, value, None, answers, int(count)))
+    populations = [rules_of(x, reliability) for x in learners]
+    keys = sorted({key for p in populations for key, r in p.items() if r.reliable})
+    rule_rows = []
+    for care, value, action in keys:
+        answers = tuple(bool(p.get((care, value, action)) is not None and p[(care, value, action)].reliable)
+                        for p in populations)
+        if all(answers) or not any(answers):
+            continue
+        rule_rows.append((care, value, action, answers, 0))
+
+    def tested(rows: list) -> tuple[GroupTest, ...]:
+        pvalues = [exact_2xk(*_table(answers, k)) for *_, answers, _ in rows]
+        adjusted = _adjust(pvalues, correction)
+        out = [GroupTest(care, value, action, answers, *_pair_shares(answers, k), p, float(adj), visits)
+               for (care, value, action, answers, visits), p, adj in zip(rows, pvalues, adjusted)]
+        out.sort(key=lambda t: (t.adjusted, -(t.between - t.within), -t.visits, t.value, t.care,
+                                -1 if t.action is None else t.action))
+        return tuple(out)
+
+    return GroupDifferences(groups, (len(first), len(second)), tuple(bit_names), tuple(action_names), correction,
+                            alpha, len(distinct), int(sum(counts)), tested(state_rows), len(keys), tested(rule_rows))
+
+
+def group_report(found: GroupDifferences, limit: int = 10, full: bool = False) -> str:
+    """A text report of ``group_differences``: the test, the counts, then the top ``limit`` states
+    and rules by adjusted p-value."""
+    a, b = found.groups
+    how = "Holm" if found.correction == "holm" else "Benjamini-Hochberg"
+    lines = [f"{a} ({found.sizes[0]} learners) against {b} ({found.sizes[1]} learners)",
+             f"test: Fisher's exact test (Freeman-Halton) of each state's greedy answers, and of each rule's being "
+             f"held reliably, against the group; {how}-adjusted over the states tested, and apart over the rules "
+             f"tested; significant: adjusted p < {found.alpha:g} with pairs between the groups differing more than "
+             "pairs within"]
+    for kind, tests, total, of in (("states", found.states, found.n_states,
+                                    f"{found.n_states} distinct states compared ({found.n_visits} visits)"),
+                                   ("rules", found.rules, found.n_rules,
+                                    f"{found.n_rules} rules held reliably by some learner")):
+        significant = found.significant(tests)
+        majority = sum(t.between > 0.5 for t in tests)
+        both = sum(t.between > 0.5 for t in significant)
+        lines.append(f"{kind}: {of}; tested (not answered alike by all): {len(tests)}; significant: "
+                     f"{len(significant)}; differing in more than half of the pairs between the groups: {majority}; "
+                     f"both: {both}")
+    for kind, tests in (("states", found.states), ("rules", found.rules)):
+        if tests:
+            lines += ["", f"{kind} by adjusted p (top {min(limit, len(tests))} of {len(tests)}):"]
+            lines += [f"  {found.test_summary(t, full)}" for t in tests[:limit]]
     return "\n".join(lines)

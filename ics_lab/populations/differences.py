@@ -1,6 +1,7 @@
 """What differs between saved populations (``ics-lab differences``): the populations and their
 bit and action names read from the run folders, the states met in the task sampled, and
-``ics_lab.mining.differences`` run on them."""
+``ics_lab.mining.differences`` run on them: between populations one by one, or between two
+groups of them (conditions, each over several seeds)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ from ics_lab.populations.evaluate import sample_states
 from ics_lab.runs.run import RunSpec, task_options
 from ics_lab.store.populations import load_population
 from ics_lab.store.populations import PopulationEntry, population_entries
-from ics_lab.mining.differences import Differences, Reliability, condition_states, differences
+from ics_lab.mining.differences import (Differences, GroupDifferences, Reliability, condition_states, differences,
+                                        group_differences)
 from ics_lab.plugins import load_task
 
 
@@ -42,20 +44,13 @@ def _mismatch(kind: str, a: tuple[str, ...], b: tuple[str, ...], la: str, lb: st
     return f"{kind[:-1]} {k} is {a[k]!r} in {la} and {b[k]!r} in {lb}"
 
 
-def population_differences(paths: list[str], task: str | None = None, options: list[str] | None = None,
-                           robot: str | None = None, episodes: int = 4,
-                           reliability: Reliability | None = None) -> Differences:
-    """What differs between saved populations (population files or run folders; a run folder of
-    several robots stands for each of them unless ``robot`` names one). The task is ``task``,
-    or the one the run folders' run.json names; its options ``options`` (NAME=VALUE), or the
-    first run's. Bit and action names come from run.json, else from the task. The states are
-    those met by the robots compared in ``episodes`` sampling episodes (``sample_states``), or
-    with ``episodes=0`` one per reliable rule's condition."""
-    reliability = Reliability() if reliability is None else reliability
-    if episodes < 0:
-        raise ConfigError(f"--episodes {episodes}: use an integer >= 1, or 0 to compare on the rules' conditions")
+def _loaded(paths: list[str], task: str | None, options: list[str] | None, robot: str | None, least: int = 2
+            ) -> tuple[list[PopulationEntry], list[str], str, dict, dict]:
+    """The populations of ``paths`` loaded with their bit and action names (all the same): the
+    entries, their labels, the task, its options and its robots by name (as
+    ``population_differences`` says)."""
     entries = [e for path in paths for e in population_entries(path, robot)]
-    if len(entries) < 2:
+    if len(entries) < least:
         raise ConfigError(f"differences needs two or more populations to compare, got {len(entries)} "
                           f"({', '.join(paths) or 'none'}); give two population files or run folders, or a run "
                           "folder of several robots")
@@ -75,7 +70,6 @@ def population_differences(paths: list[str], task: str | None = None, options: l
         parsed = task_options(task, options)
     else:
         parsed = next((dict(e.run.get("spec", {}).get("task_options") or {}) for e in entries if e.run), {})
-    spec = RunSpec(task=task, task_options=parsed)
     instance = load_task(task)(np.random.default_rng(0), **parsed)
     robots = {r.name: r for r in instance.robots}
     instance.close()
@@ -92,6 +86,11 @@ def population_differences(paths: list[str], task: str | None = None, options: l
             raise ConfigError(f"{e.file}: a population for {e.xcs.n_bits} bits and {e.xcs.n_actions} actions, but "
                               f"{where} names {len(e.bits)} bits and {len(e.actions)} actions; give the task and "
                               "options it was trained with")
+    _same_names(entries, labels)
+    return entries, labels, task, parsed, robots
+
+
+def _same_names(entries: list[PopulationEntry], labels: list[str]) -> None:
     first = entries[0]
     for label, e in zip(labels[1:], entries[1:]):
         for kind, mine, theirs in (("bits", first.bits, e.bits), ("actions", first.actions, e.actions)):
@@ -99,17 +98,86 @@ def population_differences(paths: list[str], task: str | None = None, options: l
                 raise ConfigError(f"{first.given} and {e.given} are not of the same {kind}: "
                                   f"{_mismatch(kind, mine, theirs, labels[0], label)}; compare populations of one "
                                   "task and encoder")
+
+
+def _sampled(task: str, parsed: dict, robots: dict, names: list[str], bits: tuple[str, ...],
+             episodes: int) -> list[np.ndarray]:
+    """The states the robots ``names`` meet in ``episodes`` sampling episodes of the task."""
+    spec = RunSpec(task=task, task_options=parsed)
+    every = list(robots)
+    sampled = []
+    for name in dict.fromkeys(names):
+        if name not in robots or robots[name].bit_names != bits:
+            raise ConfigError(f"task {task!r} with options {parsed or '(defaults)'} has no robot {name!r} of "
+                              f"these bits (it has {', '.join(every)}); give the options the runs were trained "
+                              "with (--option NAME=VALUE)")
+        sampled += sample_states(spec, episodes=episodes, robot=every.index(name))
+    return sampled
+
+
+def population_differences(paths: list[str], task: str | None = None, options: list[str] | None = None,
+                           robot: str | None = None, episodes: int = 4,
+                           reliability: Reliability | None = None) -> Differences:
+    """What differs between saved populations (population files or run folders; a run folder of
+    several robots stands for each of them unless ``robot`` names one). The task is ``task``,
+    or the one the run folders' run.json names; its options ``options`` (NAME=VALUE), or the
+    first run's. Bit and action names come from run.json, else from the task. The states are
+    those met by the robots compared in ``episodes`` sampling episodes (``sample_states``), or
+    with ``episodes=0`` one per reliable rule's condition."""
+    reliability = Reliability() if reliability is None else reliability
+    if episodes < 0:
+        raise ConfigError(f"--episodes {episodes}: use an integer >= 1, or 0 to compare on the rules' conditions")
+    entries, labels, task, parsed, robots = _loaded(paths, task, options, robot)
+    first = entries[0]
     learners = [e.xcs for e in entries]
     if episodes == 0:
         states = condition_states(learners, reliability)
     else:
-        names = list(robots)
-        sampled = []
-        for name in dict.fromkeys(e.robot or names[0] for e in entries):
-            if name not in robots or robots[name].bit_names != first.bits:
-                raise ConfigError(f"task {task!r} with options {parsed or '(defaults)'} has no robot {name!r} of "
-                                  f"these bits (it has {', '.join(names)}); give the options the runs were trained "
-                                  "with (--option NAME=VALUE)")
-            sampled += sample_states(spec, episodes=episodes, robot=names.index(name))
-        states = sampled
+        states = _sampled(task, parsed, robots, [e.robot or list(robots)[0] for e in entries], first.bits, episodes)
     return differences(learners, first.bits, first.actions, states=states, labels=labels, reliability=reliability)
+
+
+def between_groups(groups: list[list[str]], task: str | None = None, options: list[str] | None = None,
+                   robot: str | None = None, episodes: int = 4, reliability: Reliability | None = None,
+                   correction: str = "holm") -> GroupDifferences:
+    """What differs between two groups of saved populations (``groups``: each a name, then its
+    population files or run folders: the runs of one condition, a seed each) more than between
+    the seeds of one group (``ics_lab.mining.differences.group_differences``). Each group's task
+    and options come from its runs, as in ``population_differences`` (``options`` overrides both);
+    the bits and actions must be the same in both. The states are those the robot compared meets
+    in ``episodes`` sampling episodes under each group's options, pooled; ``episodes=0``: one per
+    reliable rule's condition. In runs of several robots, ``robot`` names the one compared."""
+    reliability = Reliability() if reliability is None else reliability
+    if len(groups) != 2:
+        raise ConfigError(f"--group was given {len(groups)} time(s): give two groups to compare, each a name and its "
+                          "runs (--group cooperative RUN... --group competitive RUN...)")
+    for group in groups:
+        if len(group) < 3:
+            raise ConfigError(f"--group {' '.join(group)}: give a name and two or more runs (seeds of one condition)")
+    if groups[0][0] == groups[1][0]:
+        raise ConfigError(f"both groups are named {groups[0][0]!r}: give each group its own name")
+    if episodes < 0:
+        raise ConfigError(f"--episodes {episodes}: use an integer >= 1, or 0 to compare on the rules' conditions")
+    loaded = []
+    for name, *paths in groups:
+        entries, labels, task_of, parsed, robots = _loaded(paths, task, options, robot)
+        several = sorted({e.robot for e in entries if e.robot})
+        if len(entries) != len(paths):
+            raise ConfigError(f"--group {name}: the runs hold several robots ({', '.join(several)}); name the one to "
+                              "compare with --robot")
+        loaded.append((name, entries, labels, task_of, parsed, robots))
+    (_, one, _, task_a, _, _), (_, two, _, task_b, _, _) = loaded
+    if task_a != task_b:
+        raise ConfigError(f"group {groups[0][0]!r} holds runs of {task_a!r} and {groups[1][0]!r} of {task_b!r}: "
+                          "compare groups of one task")
+    _same_names([one[0], two[0]], [f"group {groups[0][0]}", f"group {groups[1][0]}"])
+    learners = [e.xcs for e in one + two]
+    if episodes == 0:
+        states = condition_states(learners, reliability)
+    else:
+        states = []
+        for _, entries, _, task_of, parsed, robots in loaded:
+            states += _sampled(task_of, parsed, robots, [entries[0].robot or list(robots)[0]], entries[0].bits,
+                               episodes)
+    return group_differences([e.xcs for e in one], [e.xcs for e in two], one[0].bits, one[0].actions, states,
+                             groups=(groups[0][0], groups[1][0]), reliability=reliability, correction=correction)
