@@ -1,14 +1,14 @@
 """Real-time factor of the full soccer loop, beside dm_control's own soccer on the same machine.
 
-Runs explore+exploit episode pairs of ``soccer`` 2 vs 2 with learners on both sides
-(``team_size=2``, ``opponents=learners``: four robots, each with its own learner, its
-own 64x48 camera rendered every step and its OpenCV sensing) through the run's driver
-(``build`` and ``Driver``, as ``ics-lab run`` does), and prints simulated seconds per
-wall-clock second: once without teachers, and once taught (the striker teaching each
-side's striker and the goalkeeper each goalkeeper, with the run's default teaching
-budget and trigger).
+Runs explore+exploit episode pairs of ``soccer`` 2 vs 2 (``--team-size`` 1 or 3: 1 vs 1, 3 vs
+3) with learners on both sides (``opponents=learners``; 2 vs 2 is four robots, each
+with its own learner, its own 64x48 camera rendered every step and its OpenCV sensing)
+through the run's driver (``build`` and ``Driver``, as ``ics-lab run`` does), and prints
+simulated seconds per wall-clock second: once without teachers, and once taught (the
+striker teaching each side's striker or player, the supporter each supporter and the
+goalkeeper each goalkeeper, with the task's teaching defaults).
 
-Then it steps dm_control's soccer (``dm_control.locomotion.soccer.load``, 2 vs 2, its
+Then it steps dm_control's soccer (``dm_control.locomotion.soccer.load``, as many a side, its
 default walkers and pitch) for as many simulated seconds, with random actions drawn
 uniformly from each player's action spec by a seeded numpy generator, resetting when an
 episode ends (a goal or its time limit; the resets are timed too: that is its normal
@@ -16,7 +16,7 @@ cost). Its simulated time is steps times the environment's own control timestep.
 observations include camera images by default, the output says so; they are measured
 as they come.
 
-    python benchmarks/soccer_speed.py [--pairs 3] [--seed 0] [--control-hz HZ] [--skip-dm-control]
+    python benchmarks/soccer_speed.py [--pairs 3] [--seed 0] [--team-size 2] [--control-hz HZ] [--skip-dm-control]
     python benchmarks/soccer_speed.py --baseline REV [--turns 5]   (this tree and git revision REV in turns)
 """
 
@@ -37,19 +37,25 @@ FIGURES = tuple(Figure(f"{label} real-time factor", rf"^{label}\s.*real-time fac
                 for label in ("soccer:untaught", "soccer:taught", "dm_control:soccer"))
 
 TARGET = 20  # real-time factor we aim at for the soccer loop
-OPTIONS = {"team_size": 2, "opponents": "learners"}
-TEACHERS = {"untaught": "none",
-            "taught": "blue_striker=striker+blue_goalkeeper=goalkeeper+yellow_striker=striker+yellow_goalkeeper=goalkeeper"}
+ROLES = {1: ("player",), 2: ("striker", "goalkeeper"), 3: ("striker", "supporter", "goalkeeper")}
+TEACHES = {"player": "striker", "striker": "striker", "supporter": "supporter", "goalkeeper": "goalkeeper"}
 
 
-def measure(teacher: str, pairs: int, seed: int, control_hz: float | None = None) -> tuple[float, float, int, float]:
+def teachers(team_size: int) -> dict[str, str]:
+    """Untaught, and taught: each learner by its role's teacher (both sides learn)."""
+    taught = "+".join(f"{side}_{role}={TEACHES[role]}" for side in ("blue", "yellow") for role in ROLES[team_size])
+    return {"untaught": "none", "taught": taught}
+
+
+def measure(teacher: str, pairs: int, seed: int, control_hz: float | None = None,
+            team_size: int = 2) -> tuple[float, float, int, float]:
     """Simulated seconds, wall seconds, teachings given and decisions per second of ``pairs``
     explore+exploit pairs (at the task's default decision rate, or ``control_hz`` with
     episodes of the same 30 s)."""
     from ics_lab.runs.driver import Driver
     from ics_lab.runs.run import RunSpec, build
 
-    options = dict(OPTIONS)
+    options = {"team_size": team_size, "opponents": "learners"}
     if control_hz is not None:
         options.update(control_hz=control_hz, episode_steps=round(30 * control_hz))
     spec = RunSpec("soccer", teacher, seed=seed, problems=pairs, task_options=options)
@@ -79,12 +85,13 @@ def _cameras(observation_spec: object) -> list[str]:
     return found
 
 
-def measure_dm_control(simulated: float, seed: int) -> tuple[float, float, int, float, str, list[str]]:
-    """dm_control soccer 2 vs 2 with random actions for at least ``simulated`` seconds: simulated seconds,
+def measure_dm_control(simulated: float, seed: int, team_size: int = 2
+                       ) -> tuple[float, float, int, float, str, list[str]]:
+    """dm_control soccer ``team_size`` a side with random actions for at least ``simulated`` seconds: simulated seconds,
     wall seconds, episodes begun, its control timestep, its walkers' class and its camera observations."""
     from dm_control.locomotion import soccer
 
-    env = soccer.load(team_size=2, random_state=seed)
+    env = soccer.load(team_size=team_size, random_state=seed)
     try:
         dt = float(env.control_timestep())
         if not dt > 0:
@@ -118,6 +125,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--skip-dm-control", action="store_true", help="measure only the soccer task")
     parser.add_argument("--control-hz", type=float, default=None,
                         help="the robots' decisions per second (default: the task's, 5), episodes of 30 s")
+    parser.add_argument("--team-size", type=int, choices=(1, 2, 3), default=2,
+                        help="robots per side, both sides learning (default 2: 2 vs 2)")
     add_options(parser)
     args = parser.parse_args(argv)
     if args.baseline:
@@ -126,12 +135,15 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--pairs: give at least 1")
     factors = {}
     simulated = 0.0
-    for label, teacher in TEACHERS.items():
-        simulated, wall, teachings, hz = measure(teacher, args.pairs, args.seed, args.control_hz)
+    n = 2 * args.team_size
+    for label, teacher in teachers(args.team_size).items():
+        simulated, wall, teachings, hz = measure(teacher, args.pairs, args.seed, args.control_hz, args.team_size)
         factors[label] = simulated / wall
-        what = f"4 learners, 4 cameras, {hz:g} Hz" + (f", {teachings} teachings" if teacher != "none" else ", no teachers")
+        what = f"{n} learners, {n} cameras, {hz:g} Hz" + (f", {teachings} teachings" if teacher != "none" else
+                                                         ", no teachers")
         print(f"{'soccer:' + label:20s} {simulated:7.1f} s simulated in {wall:6.2f} s: real-time factor "
-              f"{factors[label]:6.1f}x (target >= {TARGET}x; 2 vs 2, {what})", flush=True)
+              f"{factors[label]:6.1f}x (target >= {TARGET}x; {args.team_size} vs {args.team_size}, {what})",
+              flush=True)
     if args.skip_dm_control:
         return 0
     try:
@@ -139,13 +151,13 @@ def main(argv: list[str] | None = None) -> int:
     except ImportError as exc:
         print(f"dm_control soccer: not measured ({exc}); install dm_control, or pass --skip-dm-control")
         return 1
-    sim, wall, episodes, dt, walker, cameras = measure_dm_control(simulated, args.seed)
+    sim, wall, episodes, dt, walker, cameras = measure_dm_control(simulated, args.seed, args.team_size)
     factor = sim / wall
     seen = (f"renders camera observations by default, measured as they come: {', '.join(cameras)}" if cameras
             else "no camera observations by default")
     ours = ", ".join(f"{label} {factors[label] / factor:.2f}" for label in factors)
     print(f"{'dm_control:soccer':20s} {sim:7.1f} s simulated in {wall:6.2f} s: real-time factor {factor:6.1f}x "
-          f"(2 vs 2 {walker}, random actions, {round(sim / dt)} steps of {dt:g} s, {episodes} episodes; {seen}; "
+          f"({args.team_size} vs {args.team_size} {walker}, random actions, {round(sim / dt)} steps of {dt:g} s, {episodes} episodes; {seen}; "
           f"ours / dm_control: {ours})", flush=True)
     return 0
 
