@@ -149,7 +149,8 @@ class Soccer(Task):
     conformance_options = ({"episode_steps": 30},
                            {"episode_steps": 20, "team_size": 2, "opponents": "learners", "reward": "competitive"},
                            {"episode_steps": 20, "team_size": 2, "opponents": "none", "encoder": "camera",
-                            "shaping": False})
+                            "shaping": False},
+                           {"episode_steps": 20, "team_size": 3, "touch": True, "ball_memory": True, "credit": True})
     has_camera = True
 
     @classmethod
