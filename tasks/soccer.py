@@ -54,7 +54,8 @@ teacher's moves (docs/multi-robot.md, soccer).
   ``goals_for`` and ``goals_against`` (its side's), ``touches`` (its contacts with the ball:
   the body within 5 mm of it, counted when they begin), ``possession`` (fraction of steps
   it was the robot nearest the ball, within 5 cm of it), ``ball_distance`` (mean distance
-  from its centre to the ball's, m).
+  from its centre to the ball's, m), ``unsensed`` (fraction of steps after which none of its
+  bits sensed the ball: not seen, held or touching).
 """
 
 from __future__ import annotations
@@ -143,8 +144,8 @@ class Soccer(Task):
                     "tie_tolerance": 0.0}  # exact ties: this task's figures were measured so (XCSConfig)
     teaching_defaults = {"teachings": 300, "steps_per_teaching": 10}
     summary_metrics = ("goal_difference", "goals_for", "goals_against", "touches", "possession", "ball_distance",
-                       "system_error")
-    lower_is_better = frozenset({"goals_against", "ball_distance", "steps", "system_error"})
+                       "unsensed", "system_error")
+    lower_is_better = frozenset({"goals_against", "ball_distance", "unsensed", "steps", "system_error"})
     group_by = ("team", "role")  # by role when one side learns; "blue striker", "yellow striker" when both do
     conformance_options = ({"episode_steps": 30},
                            {"episode_steps": 20, "team_size": 2, "opponents": "learners", "reward": "competitive"},
@@ -211,6 +212,8 @@ class Soccer(Task):
                          for side, _ in self.players[:n_learners]]
         self.robots = tuple(Robot(f"{side}_{role}", enc.names, tuple(ACTIONS), team=side, role=role)
                             for (side, role), enc in zip(self.players, self.encoders))
+        sensing = ("ball.held", "ball.touch_left", "ball.touch_right", "ball.seen")  # the bits that sense the ball
+        self._ball_bits = [np.array([k for k, name in enumerate(enc.names) if name in sensing]) for enc in self.encoders]
         self._wheels = tuple(ACTIONS.values())
         self._starts = {side: self.sim.starts_of(side) for side in ("blue", "yellow")}
         self._reset_metrics()
@@ -257,6 +260,7 @@ class Soccer(Task):
         self._touches = [0] * n
         self._in_touch = [False] * n
         self._possession = [0] * n
+        self._unsensed = [0] * n
         self._distance = [0.0] * n
         self.last_toucher: int | None = None
         self._stuck_anchor = (0.0, 0.0)
@@ -369,7 +373,10 @@ class Soccer(Task):
         if conceded is not None or self._stuck >= self._stuck_steps:
             self.kickoff()
             self.kickoffs += 1
-        return self._observe(), rewards, LIMIT if self.steps >= self.max_steps else None
+        observations = self._observe()
+        for i, obs in enumerate(observations):
+            self._unsensed[i] += not obs["bits"][self._ball_bits[i]].any()
+        return observations, rewards, LIMIT if self.steps >= self.max_steps else None
 
     def _shape(self, rewards: list[float], ball_before: tuple[float, float], ball: tuple[float, float],
                gaps_before: list[float], gaps: list[float]) -> None:
@@ -437,7 +444,8 @@ class Soccer(Task):
         n = max(self.steps, 1)
         return {"goal_difference": float(goals_for - goals_against), "goals_for": float(goals_for),
                 "goals_against": float(goals_against), "touches": float(self._touches[robot]),
-                "possession": self._possession[robot] / n, "ball_distance": self._distance[robot] / n}
+                "possession": self._possession[robot] / n, "ball_distance": self._distance[robot] / n,
+                "unsensed": self._unsensed[robot] / n}
 
     def close(self) -> None:
         self.sim.close()

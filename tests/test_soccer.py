@@ -145,6 +145,20 @@ def test_a_ball_touching_the_side_is_sensed_by_the_touch_bits_which_nothing_else
     task.close()
 
 
+def test_unsensed_counts_the_steps_after_which_no_bit_senses_the_ball():
+    task = Soccer(np.random.default_rng(0), opponents="none", noise=0.0)
+    task.reset()
+    task.sim.reset([(0.0, 0.0, math.pi)])  # facing away from the ball
+    task.sim.place_ball(0.3, 0.0)
+    task.step((SPIN_LEFT,))
+    assert task.problem_metrics(0)["unsensed"] == 1.0
+    task.sim.reset([(0.0, 0.0, 0.0)])  # facing it
+    task.sim.place_ball(0.3, 0.0)
+    task.step((BACK,))
+    assert task.problem_metrics(0)["unsensed"] == 0.5
+    task.close()
+
+
 def test_the_memory_bit_keeps_the_side_where_the_ball_was_last_sensed_until_a_kick_off():
     task = Soccer(np.random.default_rng(0), opponents="none", ball_memory=True, touch=True)
     names = task.robots[0].bit_names
@@ -399,8 +413,9 @@ def test_every_team_size_and_kind_of_opponent_constructs_and_steps(team_size, op
     for i in range(task.n_robots):
         metrics = task.problem_metrics(i)
         assert set(metrics) == {"goal_difference", "goals_for", "goals_against", "touches", "possession",
-                                "ball_distance"}
+                                "ball_distance", "unsensed"}
         assert 0.0 <= metrics["possession"] <= 1.0 and metrics["ball_distance"] > 0.0
+        assert 0.0 <= metrics["unsensed"] <= 1.0
     if opponents == "scripted":  # the scripted side moved
         start = task.sim.starts_of("yellow")
         assert all(min(math.hypot(task.sim.pose(i)[0] - x, task.sim.pose(i)[1] - y) for x, y, _ in start) > 0.01
