@@ -119,12 +119,12 @@ class Soccer(Task):
                              "is paid for its own part)", choices=REWARDS),
         "shaping": OptionSpec(bool, True, "small per-step rewards for approaching the ball and moving it "
                               "towards the opponents' goal"),
-        "credit": OptionSpec(bool, False, "shaping pays a cooperative side for the ball's progress only while one "
+        "credit": OptionSpec(bool, True, "shaping pays a cooperative side for the ball's progress only while one "
                              "of its robots touched it last (the opponents' dribbling is not charged to it)"),
-        "touch": OptionSpec(bool, False, f"two more low sensors beside the mouth, {TOUCH_ANGLE:g} degrees left and "
+        "touch": OptionSpec(bool, True, f"two more low sensors beside the mouth, {TOUCH_ANGLE:g} degrees left and "
                             "right: ball.touch_left and ball.touch_right, a ball touching the body out of the "
                             "camera's view"),
-        "ball_memory": OptionSpec(bool, False, "a bit of memory, ball.was_left: the ball was last sensed on the "
+        "ball_memory": OptionSpec(bool, True, "a bit of memory, ball.was_left: the ball was last sensed on the "
                                   "robot's left"),
         "episode_steps": OptionSpec(int, 150, "control steps per episode (at control_hz: 150 at 5 Hz is 30 s)"),
         "control_hz": OptionSpec(float, 5.0, "decisions per second: each action holds the wheels for 1/control_hz s"),
@@ -137,8 +137,11 @@ class Soccer(Task):
     # taught steps, taught actions kept in greedy choices unless another predicts more by over 3
     # times their errors added, taught rules' last copies kept by deletion; and 300 teachings of up
     # to 10 steps (3000 of a 200-game run's 30000 explore steps): where a taught rule matched the
-    # learner did what the striker does, and the states never taught were the rest.
-    xcs_defaults = {"N": 2000, "beta": 0.2, "gamma": 0.9, "theta_GA": 25, "epsilon_0": 10.0, "chi": 0.8,
+    # learner did what the striker does, and the states never taught were the rest. Gamma 0.95
+    # (soccer that learns, on seeds 0-2 with touch, ball_memory and credit: goal difference in
+    # games 51-100 0.53 against 0.32 at 0.9 and 0.41 at 0.97): a goal comes many 0.2 s steps
+    # after the moves that made it.
+    xcs_defaults = {"N": 2000, "beta": 0.2, "gamma": 0.95, "theta_GA": 25, "epsilon_0": 10.0, "chi": 0.8,
                     "mu": 0.04, "P_hash": 0.33, "p_explr": 0.3, "doActionSetSubsumption": False,
                     "ga_in_teaching": False, "taught_margin": 3.0, "taught_floor": 1,
                     "tie_tolerance": 0.0}  # exact ties: this task's figures were measured so (XCSConfig)
@@ -148,10 +151,11 @@ class Soccer(Task):
     lower_is_better = frozenset({"goals_against", "ball_distance", "unsensed", "steps", "system_error"})
     group_by = ("team", "role")  # by role when one side learns; "blue striker", "yellow striker" when both do
     conformance_options = ({"episode_steps": 30},
-                           {"episode_steps": 20, "team_size": 2, "opponents": "learners", "reward": "competitive"},
+                           {"episode_steps": 20, "team_size": 2, "opponents": "learners", "reward": "competitive",
+                            "touch": False, "ball_memory": False, "credit": False},
                            {"episode_steps": 20, "team_size": 2, "opponents": "none", "encoder": "camera",
                             "shaping": False},
-                           {"episode_steps": 20, "team_size": 3, "touch": True, "ball_memory": True, "credit": True})
+                           {"episode_steps": 20, "team_size": 3})
     has_camera = True
 
     @classmethod
@@ -163,8 +167,8 @@ class Soccer(Task):
     def __init__(self, rng: np.random.Generator, team_size: int = 1, opponents: str = "scripted",
                  reward: str = "cooperative", shaping: bool = True, episode_steps: int = 150,
                  encoder: str = "camera+ir", noise: float = 0.05, opponent_speed: float = 0.5,
-                 control_hz: float = 5.0, credit: bool = False, touch: bool = False,
-                 ball_memory: bool = False) -> None:
+                 control_hz: float = 5.0, credit: bool = True, touch: bool = True,
+                 ball_memory: bool = True) -> None:
         _check_teams(team_size, opponents)
         for key, value, allowed in (("reward", reward, REWARDS),
                                     ("encoder", encoder, ENCODERS)):

@@ -29,12 +29,18 @@ def four(seed: int = 0, **options) -> Soccer:
     return Soccer(np.random.default_rng(seed), team_size=2, opponents="learners", **options)
 
 
+def encoded(task: Soccer, robot: int) -> np.ndarray:
+    """The robot's bits of the scene as it stands (its encoder's memory carried on)."""
+    sim = task.sim
+    return task.encoders[robot].encode(sim.ir(robot), sim.render(robot), sim.mouth(robot),
+                                       sim.side_mouths(robot) if task.touch else None)
+
+
 def seen_by(task: Soccer, robot: int, poses: list, ball: tuple[float, float]) -> dict[str, int]:
     task.reset()
     task.sim.reset(poses)
     task.sim.place_ball(*ball)
-    bits = task.encoders[robot].encode(task.sim.ir(robot), task.sim.render(robot), task.sim.mouth(robot))
-    return dict(zip(task.robots[robot].bit_names, bits.tolist()))
+    return dict(zip(task.robots[robot].bit_names, encoded(task, robot).tolist()))
 
 
 def test_bits_are_named_per_object_and_the_teams_wear_colours_apart_from_the_ball_and_goals():
@@ -42,10 +48,10 @@ def test_bits_are_named_per_object_and_the_teams_wear_colours_apart_from_the_bal
     names = task.robots[0].bit_names
     assert names[:6] == ("ir_left<0.03", "ir_left45<0.03", "ir_front_left<0.03", "ir_front_right<0.03",
                          "ir_right45<0.03", "ir_right<0.03")
-    assert names[6] == "ball.held"
-    assert names[7:] == tuple(f"{o}.{b}" for o in ("ball", "own_goal", "opp_goal", "mate", "opp")
-                              for b in ("seen", "left", "centre", "right", "near"))
-    one = Soccer(np.random.default_rng(0), opponents="none", encoder="camera")
+    assert names[6:10] == ("ball.held", "ball.touch_left", "ball.touch_right", "ball.was_left")
+    assert names[10:] == tuple(f"{o}.{b}" for o in ("ball", "own_goal", "opp_goal", "mate", "opp")
+                               for b in ("seen", "left", "centre", "right", "near"))
+    one = Soccer(np.random.default_rng(0), opponents="none", encoder="camera", touch=False, ball_memory=False)
     assert one.robots[0].bit_names == ("ball.held",) + tuple(f"{o}.{b}" for o in ("ball", "own_goal", "opp_goal")
                                                              for b in ("seen", "left", "centre", "right", "near"))
     for i, (side, _) in enumerate(task.players):
@@ -120,11 +126,11 @@ def test_a_ball_touching_the_side_is_sensed_by_the_touch_bits_which_nothing_else
         task.sim.reset([(0.0, 0.0, 0.0)])
         a = math.radians(degrees)
         task.sim.place_ball((reach + gap) * math.cos(a), (reach + gap) * math.sin(a))
-        bits = task.encoders[0].encode(task.sim.ir(0), task.sim.render(0), task.sim.mouth(0), task.sim.side_mouths(0))
+        bits = encoded(task, 0)
         return dict(zip(names, bits.tolist()))
 
     for degrees in (40, -40):
-        plain = seen_by(Soccer(np.random.default_rng(0), opponents="none"), 0, [(0.0, 0.0, 0.0)],
+        plain = seen_by(Soccer(np.random.default_rng(0), opponents="none", touch=False), 0, [(0.0, 0.0, 0.0)],
                         (reach * math.cos(math.radians(degrees)), reach * math.sin(math.radians(degrees))))
         assert not plain["ball.seen"] and not plain["ball.held"]  # the blind spot of before
         bits = sensed(degrees, 0.0)
@@ -139,8 +145,7 @@ def test_a_ball_touching_the_side_is_sensed_by_the_touch_bits_which_nothing_else
     task.reset()
     task.sim.reset([(0.0, 0.6, math.pi / 4)])  # the north wall at 45 degrees to the left, close
     task.sim.place_ball(0.3, 0.0)
-    bits = dict(zip(names, task.encoders[0].encode(task.sim.ir(0), task.sim.render(0), task.sim.mouth(0),
-                                                   task.sim.side_mouths(0)).tolist()))
+    bits = dict(zip(names, encoded(task, 0).tolist()))
     assert task.sim.side_mouths(0)[0] < 0.03 and bits["ball.touch_left"] == 0
     task.close()
 
@@ -168,7 +173,7 @@ def test_the_memory_bit_keeps_the_side_where_the_ball_was_last_sensed_until_a_ki
     def look(ball: tuple[float, float]) -> dict[str, int]:
         task.sim.reset([(0.0, 0.0, 0.0)])
         task.sim.place_ball(*ball)
-        bits = task.encoders[0].encode(task.sim.ir(0), task.sim.render(0), task.sim.mouth(0), task.sim.side_mouths(0))
+        bits = encoded(task, 0)
         return dict(zip(names, bits.tolist()))
 
     assert look((0.4, 0.0))["ball.was_left"] == 0
@@ -192,7 +197,8 @@ def test_the_sensing_striker_turns_to_a_touching_ball_and_looks_for_a_lost_one_w
     assert sensed_striker_action({**unseen, "ball.was_left": 1}) == SPIN_LEFT
     assert sensed_striker_action({**unseen, "ball.touch_right": 1, "ball.was_left": 1}) == SPIN_RIGHT
     assert sensed_striker_action({**unseen, "ball.touch_left": 1}) == SPIN_LEFT
-    old = dict.fromkeys(Soccer(np.random.default_rng(0), opponents="none").robots[0].bit_names, 0)
+    old = dict.fromkeys(Soccer(np.random.default_rng(0), opponents="none", touch=False,
+                               ball_memory=False).robots[0].bit_names, 0)
     assert sensed_striker_action(old) == SPIN_LEFT  # without the new bits, as before
     task.close()
 
@@ -479,7 +485,8 @@ def test_the_striker_seeing_its_bits_goes_for_the_ball_and_pushes_it_to_the_goal
         bits = np.array([int(on.get(n.replace(".", "_"), 0)) for n in names], dtype=np.uint8)
         return teacher.advise(View(0, bits, {}, None, 0))
 
-    assert advice() == SPIN_LEFT  # no ball in view: look for it
+    assert advice() == SPIN_RIGHT  # no ball in view, none remembered on the left: look for it to the right
+    assert advice(ball_was_left=1) == SPIN_LEFT
     assert advice(ball_seen=1, ball_left=1) == VEER_LEFT and advice(ball_seen=1, ball_right=1) == VEER_RIGHT
     assert advice(ball_seen=1, ball_left=1, ball_near=1) == SPIN_LEFT
     assert advice(ball_seen=1, ball_right=1, ball_near=1) == SPIN_RIGHT
@@ -493,8 +500,7 @@ def test_the_striker_seeing_its_bits_goes_for_the_ball_and_pushes_it_to_the_goal
     task.sim.reset([(0.0, 0.0, 0.0)] + AWAY)
     for ball_x in (0.15, 0.035 + task.sim.ball_radius + 0.003):
         task.sim.place_ball(ball_x, 0.0)
-        bits = task.encoders[0].encode(task.sim.ir(0), task.sim.render(0), task.sim.mouth(0))
-        assert teacher.advise(View(0, bits, {}, None, 0)) == FORWARD
+        assert teacher.advise(View(0, encoded(task, 0), {}, None, 0)) == FORWARD
     task.close()
 
 
