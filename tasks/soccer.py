@@ -44,7 +44,9 @@ teacher's moves (docs/multi-robot.md, soccer).
     last toucher of the ball). At full speed (0.12 m/s) that is about 5 and 12 a step at 5 Hz.
     With ``credit``, a cooperative side is paid or charged for the ball's progress only
     while one of its own robots touched it last: the opponents' dribbling is not the
-    learners' doing (competitive rewards are so already).
+    learners' doing (competitive rewards are so already). The shaping then pays a side for its
+    own pushes forward and not for the opponents' pushes back: it is no longer a difference of
+    potentials, and a side can be paid for a ball that ends where it began.
 - Kick-off: after a goal, or when the ball has moved less than ``STUCK_DISTANCE`` (2 cm) for
   ``STUCK_SECONDS`` (10 s), every robot goes back to a start pose of its side (a
   goalkeeper to the one in front of its goal, others drawn from the rest with the task's
@@ -211,7 +213,8 @@ class Soccer(Task):
                   (["opp"] if opponents != "none" else [])
         ir = IrLevels(IR_NAMES, (IR_THRESHOLD,), IR_RANGE, IR_USED) if encoder == "camera+ir" else None
         front = [IR_NAMES.index("ir_front_left"), IR_NAMES.index("ir_front_right")]
-        sides = [IR_NAMES.index("ir_left45"), IR_NAMES.index("ir_right45")] if self.touch else None
+        sides = ([IR_NAMES.index(n) for n in ("ir_front_left", "ir_left45")],  # the IR rays either side of 35 degrees
+                 [IR_NAMES.index(n) for n in ("ir_front_right", "ir_right45")]) if self.touch else None
         self.encoders = [SoccerEncoder(ir, SoccerVision(side, objects), front, sides, memory=ball_memory)
                          for side, _ in self.players[:n_learners]]
         self.robots = tuple(Robot(f"{side}_{role}", enc.names, tuple(ACTIONS), team=side, role=role)

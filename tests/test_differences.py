@@ -337,7 +337,8 @@ def test_a_state_two_groups_answer_apart_is_significant_and_seed_noise_is_not():
     text = group_report(found)
     assert text.startswith("coop (5 learners) against comp (5 learners)")
     assert "Holm-adjusted" in text and "states: 3 distinct states compared (3 visits); tested" in text
-    assert "significant: 2" in text and "p 0.0079" in text
+    assert "significant: 2" in text and "p 0.0079 (smallest possible 0.0079)" in text
+    assert "warning" not in text  # five a group can reach 2 / 252
     bh = group_differences(first, second, BITS, ACTIONS, states, groups=("coop", "comp"), correction="bh")
     assert bh.states[0].adjusted <= best.adjusted and "Benjamini-Hochberg" in group_report(bh)
     again = group_differences(first, second, BITS, ACTIONS, states, groups=("coop", "comp"))
@@ -353,29 +354,38 @@ def test_groups_of_learners_that_differ_only_by_seed_show_nothing():
 
 
 def test_the_exact_test_and_the_corrections_match_their_definitions():
-    from scipy.stats import fisher_exact, false_discovery_control
-
-    from ics_lab.analysis.stats import benjamini_hochberg, exact_2xk
-
-    for table in ([[3, 1], [1, 3]], [[10, 0], [0, 10]], [[7, 3], [2, 8]], [[5, 5], [5, 5]], [[0, 4], [0, 6]]):
-        (a, b), (c, d) = table
-        assert exact_2xk([a, b], [c, d]) == pytest.approx(fisher_exact(table).pvalue, rel=1e-12)
-    # 2 x 3, by brute force over every way of choosing the first row's 4 learners out of 8
+    """``exact_apart`` against brute force: every way of choosing the first group's learners
+    out of all, the share of them whose number of agreeing between-group pairs is no larger."""
     from itertools import combinations
-    labels = [0, 0, 1, 1, 1, 2, 2, 2]
-    observed = [2, 0, 2]  # the first row: two of kind 0, two of kind 2
+    from math import comb
 
-    def weight(row):
-        from math import comb
-        return comb(2, row[0]) * comb(3, row[1]) * comb(3, row[2])
+    from scipy.stats import false_discovery_control
 
-    rows = [tuple(sum(labels[i] == k for i in chosen) for k in range(3)) for chosen in combinations(range(8), 4)]
-    expected = sum(1 for row in rows if weight(row) <= weight(observed)) / len(rows)
-    assert exact_2xk(observed, [0, 3, 1]) == pytest.approx(expected)
+    from ics_lab.analysis.stats import benjamini_hochberg, exact_apart
+
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        kinds, n = int(rng.integers(1, 5)), int(rng.integers(2, 10))
+        labels = rng.integers(0, kinds, n).tolist()
+        size = int(rng.integers(1, n))
+        chosen = rng.choice(n, size, replace=False).tolist()
+
+        def agreeing(group):
+            first = [sum(labels[i] == j for i in group) for j in range(kinds)]
+            return sum(a * (labels.count(j) - a) for j, a in enumerate(first))
+
+        every = [agreeing(group) for group in combinations(range(n), size)]
+        first = [sum(labels[i] == j for i in chosen) for j in range(kinds)]
+        second = [labels.count(j) - a for j, a in enumerate(first)]
+        p, least = exact_apart(first, second)
+        assert p == pytest.approx(sum(s <= agreeing(chosen) for s in every) / comb(n, size), abs=1e-12)
+        assert least == pytest.approx(every.count(min(every)) / comb(n, size), abs=1e-12)
+    assert exact_apart([10, 0], [0, 10]) == pytest.approx((2 / comb(20, 10), 2 / comb(20, 10)))
+    assert exact_apart([5, 5], [5, 5])[0] == 1.0
     p = [0.01, 0.04, 0.03, 0.2]
     assert benjamini_hochberg(p + [float("nan")])[:4] == pytest.approx(false_discovery_control(p))
     with pytest.raises(ValueError):
-        exact_2xk([1, 2], [3])
+        exact_apart([1, 2], [3])
 
 
 def test_groups_too_small_or_a_correction_unknown_are_refused():
@@ -490,7 +500,8 @@ def test_the_command_compares_two_groups_of_runs(capsys, tmp_path):
     assert cli.main(argv) == 0
     out = capsys.readouterr().out
     assert out.startswith("taught (3 learners) against untaught (3 learners)")
-    assert "Fisher's exact test" in out and "states by adjusted p (top 2 of" in out
+    assert "exact permutation test" in out and "states by adjusted p (top 2 of" in out
+    assert "warning: with 3 and 3 learners no state or rule can reach p < 0.05 (the smallest p is 0.1)" in out
     assert cli.main(argv) == 0 and capsys.readouterr().out == out  # the same report again
     assert cli.main(argv + ["--correction", "bh"]) == 0 and "Benjamini-Hochberg" in capsys.readouterr().out
     _fails(capsys, ["--group", "taught", *runs["oracle"]], "--group was given 1 time")
@@ -498,4 +509,6 @@ def test_the_command_compares_two_groups_of_runs(capsys, tmp_path):
            "--group taught", "two or more runs")
     _fails(capsys, ["--group", "a", *runs["oracle"], "--group", "a", *runs["none"]], "both groups are named 'a'")
     _fails(capsys, [runs["oracle"][0], "--group", "a", *runs["oracle"], "--group", "b", *runs["none"]], "not both")
-    _fails(capsys, [*runs["oracle"], "--correction", "bh"], "--correction applies to two --group only")
+    _fails(capsys, [*runs["oracle"], "--correction", "holm"], "--correction holm applies to two --group only")
+    _fails(capsys, ["--group", "taught", *runs["oracle"], "--group", "again", runs["oracle"][0], runs["none"][0]],
+           "in both groups")

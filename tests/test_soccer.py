@@ -148,6 +148,15 @@ def test_a_ball_touching_the_side_is_sensed_by_the_touch_bits_which_nothing_else
     bits = dict(zip(names, encoded(task, 0).tolist()))
     assert task.sim.side_mouths(0)[0] < 0.03 and bits["ball.touch_left"] == 0
     task.close()
+    pair = four()  # a team-mate touching the body at any angle on the left is not a ball either
+    pair.reset()
+    for degrees in range(0, 91, 10):
+        a = math.radians(degrees)
+        pair.sim.reset([(0.0, 0.0, 0.0), (0.0705 * math.cos(a), 0.0705 * math.sin(a), 0.0)] + AWAY[:2])
+        pair.sim.place_ball(0.5, 0.5)
+        bits = dict(zip(pair.robots[0].bit_names, encoded(pair, 0).tolist()))
+        assert bits["ball.touch_left"] == 0 and bits["ball.held"] == 0, degrees
+    pair.close()
 
 
 def test_unsensed_counts_the_steps_after_which_no_bit_senses_the_ball():

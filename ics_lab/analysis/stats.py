@@ -151,36 +151,42 @@ def benjamini_hochberg(pvalues: np.ndarray | list[float]) -> np.ndarray:
     return adjusted
 
 
-def exact_2xk(first: Sequence[int], second: Sequence[int]) -> float:
-    """Fisher's exact test of a 2 x k table of counts (Freeman and Halton's extension to k
-    columns), two-sided: with every margin fixed, the first row follows the multivariate
-    hypergeometric law, and the p-value is the probability of the tables no more likely than
-    the one given. Computed in exact integers; 1.0 where a margin leaves one table only."""
+def exact_apart(first: Sequence[int], second: Sequence[int]) -> tuple[float, float]:
+    """An exact test that two groups answer apart more than they would by chance: ``first[j]``
+    and ``second[j]`` are how many of each group gave answer j. The statistic is the number of
+    pairs of one learner of each group that give the same answer, S = sum_j first[j] *
+    second[j]: the fewer, the more the groups answer apart (the share of pairs differing
+    between the groups, less that within them, falls as S grows, with every margin fixed).
+    Under the null hypothesis that the group labels are exchangeable among the learners (every
+    margin fixed: the first row follows the multivariate hypergeometric law), the p-value is
+    P(S <= S observed), summed in exact integers. Returns (p, the smallest p any table of these
+    margins can have)."""
     if len(first) != len(second) or not first:
         raise ValueError(f"a 2 x k table needs two rows of k >= 1 counts, got {len(first)} and {len(second)}")
     if any(a < 0 or b < 0 for a, b in zip(first, second)):
         raise ValueError("a table of counts has no negative cells")
     key = tuple(sorted((int(a) + int(b), int(a)) for a, b in zip(first, second) if a + b > 0))
-    return _exact_2xk(key)
+    return _exact_apart(key)
 
 
 @lru_cache(maxsize=65536)
-def _exact_2xk(columns: tuple[tuple[int, int], ...]) -> float:
+def _exact_apart(columns: tuple[tuple[int, int], ...]) -> tuple[float, float]:
     totals = [c for c, _ in columns]
     size = sum(a for _, a in columns)  # the first row's total
-    observed = math.prod(math.comb(c, a) for c, a in columns)
-    tail = sum(totals)
+    observed = sum(a * (c - a) for c, a in columns)
     rest = [sum(totals[j:]) for j in range(len(totals))] + [0]  # the column totals from j on
-    more = 0  # the tables' weights (products of binomials) no larger than the observed one's
+    weights: dict[int, int] = {}  # S -> the number of ways (products of binomials) to reach it
 
-    def walk(j: int, left: int, weight: int) -> None:
-        nonlocal more
+    def walk(j: int, left: int, same: int, weight: int) -> None:
         if j == len(totals):
-            if left == 0 and weight <= observed:
-                more += weight
+            if left == 0:
+                weights[same] = weights.get(same, 0) + weight
             return
-        for a in range(max(0, left - rest[j + 1]), min(totals[j], left) + 1):
-            walk(j + 1, left - a, weight * math.comb(totals[j], a))
+        c = totals[j]
+        for a in range(max(0, left - rest[j + 1]), min(c, left) + 1):
+            walk(j + 1, left - a, same + a * (c - a), weight * math.comb(c, a))
 
-    walk(0, size, 1)
-    return min(1.0, more / math.comb(tail, size))
+    walk(0, size, 0, 1)
+    every = math.comb(sum(totals), size)
+    low = min(weights)
+    return (min(1.0, sum(w for s, w in weights.items() if s <= observed) / every), min(1.0, weights[low] / every))

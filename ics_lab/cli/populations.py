@@ -133,11 +133,11 @@ def cmd_differences(args: argparse.Namespace) -> int:
         if args.populations:
             raise ConfigError(f"give populations ({' '.join(args.populations)}) or two --group, not both")
         found = between_groups(args.group, task=args.task, options=args.option, robot=args.robot,
-                               episodes=args.episodes, reliability=reliability, correction=args.correction)
+                               episodes=args.episodes, reliability=reliability, correction=args.correction or "holm")
         print(group_report(found, limit=args.limit, full=args.full))
         return 0
-    if args.correction != "holm":
-        raise ConfigError("--correction applies to two --group only")
+    if args.correction is not None:
+        raise ConfigError(f"--correction {args.correction} applies to two --group only")
     found = population_differences(args.populations, task=args.task, options=args.option, robot=args.robot,
                                    episodes=args.episodes, reliability=reliability)
     print(report(found, limit=args.limit, full=args.full))
@@ -160,7 +160,7 @@ def add_differences(sub: argparse._SubParsersAction) -> None:
     df.add_argument("--group", action="append", nargs="+", default=[], metavar="NAME_OR_RUN",
                     help="a group to compare: its name, then its runs (population files or run folders, one seed "
                     "each); give it twice, e.g. --group cooperative runs/coop/* --group competitive runs/comp/*")
-    df.add_argument("--correction", choices=("holm", "bh"), default="holm",
+    df.add_argument("--correction", choices=("holm", "bh"), default=None,
                     help="with --group: Holm's (the family-wise error, default) or Benjamini-Hochberg's (the false "
                     "discovery rate) correction for the number of states, and of rules, tested")
     df.add_argument("--task", default=None, metavar="TASK",

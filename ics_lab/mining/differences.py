@@ -43,6 +43,7 @@ Everything is deterministic: no randomness is drawn.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from collections.abc import Sequence
@@ -50,7 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ics_lab.analysis.stats import benjamini_hochberg, exact_2xk, holm
+from ics_lab.analysis.stats import benjamini_hochberg, exact_apart, holm
 from ics_lab.errors import InputError
 from ics_lab.mining.agreement import distinct_states, greedy_actions
 from ics_lab.xcs import XCS
@@ -499,13 +500,16 @@ def report(found: Differences, limit: int = 10, full: bool = False) -> str:
 # two conditions (cooperative and competitive rewards, say) means something only where the answers
 # of learners of different conditions differ more than those of learners of one condition. So each
 # state (and each rule) is tested on its own: the learners' answers there (a state: the set of
-# greedy actions, or no rule; a rule: held reliably or not) in a 2 x k table of condition by answer,
-# and Fisher's exact test of that table (Freeman-Halton; the exact law of the condition labels
-# exchanged among the learners with every margin fixed). The p-values are corrected for the number
-# of states (and, apart, rules) tested: those that not every learner answers alike (a state or rule
-# that all answer alike has p = 1 under any labels, and is counted among the states compared). Each
-# test also reports the share of the pairs of learners of different conditions that answer
-# differently ("between") and that of pairs of one condition ("within").
+# greedy actions, or no rule; a rule: held reliably or not) in a 2 x k table of condition by
+# answer. With the table's margins fixed, the share of the pairs of learners of different
+# conditions that answer differently ("between"), less the share of pairs of one condition that do
+# ("within"), falls as the number of between pairs that agree grows; the test is the exact law of
+# that number when the condition labels are exchanged among the learners (``exact_apart``; a
+# permutation test, computed exactly). The p-values are corrected (Holm, or Benjamini-Hochberg) for
+# the number of states (and, apart, rules) tested: those that not every learner answers alike (one
+# that all answer alike has p = 1 under any labelling, so leaving it out leaves the correction
+# valid). The smallest p a table can reach is reported too: with few seeds a group it is above
+# the level, and nothing can be found. The seeds are not paired across the conditions.
 
 CORRECTIONS = ("holm", "bh")
 
@@ -527,6 +531,7 @@ class GroupTest:
     p: float
     adjusted: float
     visits: int = 0
+    least: float = 0.0  # the smallest p any table of these margins can have
 
 
 @dataclass(frozen=True)
@@ -577,7 +582,8 @@ class GroupDifferences:
             what += f" -> {self.action_names[test.action]}"
             where = ""
         return (f"{what}: {self.answers_text(test)}; pairs differing between {test.between:.2f}, within "
-                f"{test.within:.2f}; p {test.p:.2g}, adjusted {test.adjusted:.2g}{where}")
+                f"{test.within:.2f}; p {test.p:.2g} (smallest possible {test.least:.2g}), adjusted "
+                f"{test.adjusted:.2g}{where}")
 
 
 def _pair_shares(answers: Sequence, first: int) -> tuple[float, float]:
@@ -648,10 +654,10 @@ def group_differences(first: Sequence[XCS], second: Sequence[XCS], bit_names: Se
         rule_rows.append((care, value, action, answers, 0))
 
     def tested(rows: list) -> tuple[GroupTest, ...]:
-        pvalues = [exact_2xk(*_table(answers, k)) for *_, answers, _ in rows]
-        adjusted = _adjust(pvalues, correction)
-        out = [GroupTest(care, value, action, answers, *_pair_shares(answers, k), p, float(adj), visits)
-               for (care, value, action, answers, visits), p, adj in zip(rows, pvalues, adjusted)]
+        found = [exact_apart(*_table(answers, k)) for *_, answers, _ in rows]
+        adjusted = _adjust([p for p, _ in found], correction)
+        out = [GroupTest(care, value, action, answers, *_pair_shares(answers, k), p, float(adj), visits, least)
+               for (care, value, action, answers, visits), (p, least), adj in zip(rows, found, adjusted)]
         out.sort(key=lambda t: (t.adjusted, -(t.between - t.within), -t.visits, t.value, t.care,
                                 -1 if t.action is None else t.action))
         return tuple(out)
@@ -665,11 +671,17 @@ def group_report(found: GroupDifferences, limit: int = 10, full: bool = False) -
     and rules by adjusted p-value."""
     a, b = found.groups
     how = "Holm" if found.correction == "holm" else "Benjamini-Hochberg"
-    lines = [f"{a} ({found.sizes[0]} learners) against {b} ({found.sizes[1]} learners)",
-             f"test: Fisher's exact test (Freeman-Halton) of each state's greedy answers, and of each rule's being "
-             f"held reliably, against the group; {how}-adjusted over the states tested, and apart over the rules "
+    n1, n2 = found.sizes
+    best = math.comb(n1 + n2, n1) // (2 if n1 == n2 else 1)
+    lines = [f"{a} ({n1} learners) against {b} ({n2} learners)",
+             "test: per state (its greedy answers) and per rule (held reliably or not), the exact permutation test "
+             "of the group labels on the number of pairs of learners of different groups that answer alike (fewer: "
+             f"the groups answer more apart); {how}-adjusted over the states tested, and apart over the rules "
              f"tested; significant: adjusted p < {found.alpha:g} with pairs between the groups differing more than "
              "pairs within"]
+    if 1 / best >= found.alpha:
+        lines.append(f"warning: with {n1} and {n2} learners no state or rule can reach p < {found.alpha:g} (the "
+                     f"smallest p is {1 / best:.2g}): compare more seeds a group")
     for kind, tests, total, of in (("states", found.states, found.n_states,
                                     f"{found.n_states} distinct states compared ({found.n_visits} visits)"),
                                    ("rules", found.rules, found.n_rules,

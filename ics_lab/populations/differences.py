@@ -69,7 +69,7 @@ def _loaded(paths: list[str], task: str | None, options: list[str] | None, robot
     if options:
         parsed = task_options(task, options)
     else:
-        parsed = next((dict(e.run.get("spec", {}).get("task_options") or {}) for e in entries if e.run), {})
+        parsed = next((recorded_options(e.run) for e in entries if e.run), {})
     instance = load_task(task)(np.random.default_rng(0), **parsed)
     robots = {r.name: r for r in instance.robots}
     instance.close()
@@ -88,6 +88,12 @@ def _loaded(paths: list[str], task: str | None, options: list[str] | None, robot
                               "options it was trained with")
     _same_names(entries, labels)
     return entries, labels, task, parsed, robots
+
+
+def recorded_options(run: dict) -> dict:
+    """The task options a run.json records: every option, defaults included (``task_options``),
+    or, in a run.json without that record, the options its spec gave."""
+    return dict(run.get("task_options") or run.get("spec", {}).get("task_options") or {})
 
 
 def _same_names(entries: list[PopulationEntry], labels: list[str]) -> None:
@@ -143,10 +149,12 @@ def between_groups(groups: list[list[str]], task: str | None = None, options: li
     """What differs between two groups of saved populations (``groups``: each a name, then its
     population files or run folders: the runs of one condition, a seed each) more than between
     the seeds of one group (``ics_lab.mining.differences.group_differences``). Each group's task
-    and options come from its runs, as in ``population_differences`` (``options`` overrides both);
-    the bits and actions must be the same in both. The states are those the robot compared meets
-    in ``episodes`` sampling episodes under each group's options, pooled; ``episodes=0``: one per
-    reliable rule's condition. In runs of several robots, ``robot`` names the one compared."""
+    and options come from its runs, as in ``population_differences`` (``options`` overrides both),
+    and the runs of one group must share them (a run may be in one group only); the bits and
+    actions must be the same in both. The states are those the robot compared meets in
+    ``episodes`` sampling episodes under each group's options (once where both share them),
+    pooled; ``episodes=0``: one per reliable rule's condition. In runs of several robots,
+    ``robot`` names the one compared."""
     reliability = Reliability() if reliability is None else reliability
     if len(groups) != 2:
         raise ConfigError(f"--group was given {len(groups)} time(s): give two groups to compare, each a name and its "
@@ -158,6 +166,9 @@ def between_groups(groups: list[list[str]], task: str | None = None, options: li
         raise ConfigError(f"both groups are named {groups[0][0]!r}: give each group its own name")
     if episodes < 0:
         raise ConfigError(f"--episodes {episodes}: use an integer >= 1, or 0 to compare on the rules' conditions")
+    both = sorted(set(groups[0][1:]) & set(groups[1][1:]))
+    if both:
+        raise ConfigError(f"{both[0]} is in both groups: give each run to one group")
     loaded = []
     for name, *paths in groups:
         entries, labels, task_of, parsed, robots = _loaded(paths, task, options, robot)
@@ -165,6 +176,14 @@ def between_groups(groups: list[list[str]], task: str | None = None, options: li
         if len(entries) != len(paths):
             raise ConfigError(f"--group {name}: the runs hold several robots ({', '.join(several)}); name the one to "
                               "compare with --robot")
+        runs = [e for e in entries if e.run]
+        for e in runs[1:]:
+            mine, theirs = recorded_options(runs[0].run), recorded_options(e.run)
+            if mine != theirs:
+                key = next(k for k in sorted(set(mine) | set(theirs)) if mine.get(k) != theirs.get(k))
+                raise ConfigError(f"--group {name}: {runs[0].given} and {e.given} were run with other task options "
+                                  f"({key}={mine.get(key)!r} and {theirs.get(key)!r}): a group is the runs of one "
+                                  "condition, seeds apart")
         loaded.append((name, entries, labels, task_of, parsed, robots))
     (_, one, _, task_a, _, _), (_, two, _, task_b, _, _) = loaded
     if task_a != task_b:
@@ -175,9 +194,12 @@ def between_groups(groups: list[list[str]], task: str | None = None, options: li
     if episodes == 0:
         states = condition_states(learners, reliability)
     else:
-        states = []
+        states, sampled = [], []
         for _, entries, _, task_of, parsed, robots in loaded:
-            states += _sampled(task_of, parsed, robots, [entries[0].robot or list(robots)[0]], entries[0].bits,
-                               episodes)
+            name = entries[0].robot or list(robots)[0]
+            if (parsed, name) in sampled:  # the groups' runs share their options: their states once
+                continue
+            sampled.append((parsed, name))
+            states += _sampled(task_of, parsed, robots, [name], entries[0].bits, episodes)
     return group_differences([e.xcs for e in one], [e.xcs for e in two], one[0].bits, one[0].actions, states,
                              groups=(groups[0][0], groups[1][0]), reliability=reliability, correction=correction)

@@ -110,10 +110,11 @@ class SoccerEncoder(Encoder):
     the front IR sensors (``front``: their indices in the IR readings) see nothing within
     ``HELD_CLEAR``, for a wall or a robot there trips them too.
 
-    ``sides`` (the indices of the IR sensors above the two side mouth sensors of
-    ``World(side_mouths=A)``, left then right): ``ball.touch_left`` / ``ball.touch_right``,
-    the low sensor on that side nearer than ``TOUCH_NEAR`` while the IR sensor above it sees
-    nothing within ``HELD_CLEAR``: something low, the ball, touching the body there.
+    ``sides`` (for the two side mouth sensors of ``World(side_mouths=A)``, left then right, the
+    indices of the IR sensors whose rays pass above theirs: those on either side of that angle):
+    ``ball.touch_left`` / ``ball.touch_right``, the low sensor on that side nearer than
+    ``TOUCH_NEAR`` while those IR sensors see nothing within ``HELD_CLEAR``: something low, the
+    ball, touching the body there (a wall or a robot trips the IR sensors too).
 
     ``memory``: ``ball.was_left``, 1 while the last sighting of the ball (the camera's left
     third, or a touch on the left) was on the left, 0 after one in the centre or on the right,
@@ -126,10 +127,10 @@ class SoccerEncoder(Encoder):
     TOUCH_NEAR = 0.03  # m from the rim to the ball, for a side touch
 
     def __init__(self, ir: IrLevels | None, vision: SoccerVision, front: Sequence[int],
-                 sides: Sequence[int] | None = None, memory: bool = False) -> None:
+                 sides: Sequence[Sequence[int]] | None = None, memory: bool = False) -> None:
         self.ir, self.vision = ir, vision
         self._front = np.asarray(front, dtype=int)
-        self._sides = None if sides is None else np.asarray(sides, dtype=int)
+        self._sides = None if sides is None else [np.asarray(side, dtype=int) for side in sides]
         self.memory = bool(memory)
         self._was_left = 0
         own = ("ball.held",) + (("ball.touch_left", "ball.touch_right") if sides is not None else ()) + \
@@ -151,7 +152,8 @@ class SoccerEncoder(Encoder):
             if side_mouths is None:
                 raise ConfigError("this soccer encoder needs the side mouth sensors' ranges: make the world with "
                                   "side_mouths=ANGLE")
-            own += [side_mouths[k] < self.TOUCH_NEAR and ir[self._sides[k]] >= self.HELD_CLEAR for k in (0, 1)]
+            own += [side_mouths[k] < self.TOUCH_NEAR and bool((ir[self._sides[k]] >= self.HELD_CLEAR).all())
+                    for k in (0, 1)]
         seen = self.vision.encode(None, image)
         if self.memory:
             left = right = False
