@@ -552,18 +552,18 @@ def test_the_soccer_teachers_refuse_other_tasks():
 @pytest.mark.slow
 @pytest.mark.ci  # 12 soccer runs of 40 games: minutes on 2 cores
 def test_a_taught_team_scores_more_than_an_untaught_one_against_the_scripted_side(tmp_path):
-    """The striker (seeing its robot's bits) teaches for 1000 steps of the first explore
-    episodes (a third of the task's default budget); over exploit episodes 1-20, seeds 20-25
+    """The striker (seeing its robot's bits) teaches with the task's defaults (300 teachings
+    of up to 10 steps: the first explore episodes); over exploit episodes 1-20, seeds 20-25
     (used for nothing else), the taught learners score goals and the untaught ones nearly
     never, and end the episodes with a better goal difference: the 95% bootstrap intervals
-    over seeds do not overlap. (docs/multi-robot.md, soccer: the same with the task's
-    default budget on seeds 10-19 over 40 and 200 episodes.)"""
+    over seeds do not overlap. (docs/multi-robot.md, soccer: the same on seeds 10-19 over 40
+    and 200 episodes.)"""
     import pyarrow.csv as pacsv
 
     from ics_lab.sweeps.compare import compare
     from ics_lab.sweeps.sweep import Sweep
 
-    base = RunSpec("soccer", problems=20, task_options={"opponents": "scripted"}, teachings=100, steps_per_teaching=10)
+    base = RunSpec("soccer", problems=20, task_options={"opponents": "scripted"})
     compare(Sweep(base, ("none", "striker"), 6, first_seed=20), tmp_path, milestones=[20], workers=2, quiet=True)
     rows = pacsv.read_csv(tmp_path / "summary.csv").to_pylist()
     at = {(r["teacher"], r["metric"]): r for r in rows if r["problem"] == 20}
@@ -571,4 +571,4 @@ def test_a_taught_team_scores_more_than_an_untaught_one_against_the_scripted_sid
         taught, untaught = at[("striker", metric)], at[("none", metric)]
         assert taught["runs"] == untaught["runs"] == 6
         assert taught["ci_low"] > untaught["ci_high"], (metric, taught, untaught)
-    assert at[("striker", "goals_for")]["taught_steps"] == 1000 and at[("none", "goals_for")]["taught_steps"] == 0
+    assert at[("striker", "goals_for")]["taught_steps"] > 1000 and at[("none", "goals_for")]["taught_steps"] == 0
