@@ -18,6 +18,10 @@ as they come.
 
     python benchmarks/soccer_speed.py [--pairs 3] [--seed 0] [--team-size 2] [--control-hz HZ] [--skip-dm-control]
     python benchmarks/soccer_speed.py --baseline REV [--turns 5]   (this tree and git revision REV in turns)
+
+Each tree runs the soccer task of its own defaults: against a tree before the soccer study
+(which made the touch sensors, two more rangefinders a robot, and the memory bit the
+default), the two loops differ by that work too.
 """
 
 from __future__ import annotations
