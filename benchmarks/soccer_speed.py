@@ -161,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
             else "no camera observations by default")
     ours = ", ".join(f"{label} {factors[label] / factor:.2f}" for label in factors)
     print(f"{'dm_control:soccer':20s} {sim:7.1f} s simulated in {wall:6.2f} s: real-time factor {factor:6.1f}x "
-          f"({args.team_size} vs {args.team_size} {walker}, random actions, {round(sim / dt)} steps of {dt:g} s, {episodes} episodes; {seen}; "
+          f"({args.team_size} vs {args.team_size} {walker}, random actions, {round(sim / dt)} steps of {dt:g} s, "
+          f"{episodes} episodes; {seen}; "
           f"ours / dm_control: {ours})", flush=True)
     return 0
 

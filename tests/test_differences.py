@@ -370,7 +370,7 @@ def test_the_exact_test_and_the_corrections_match_their_definitions():
         size = int(rng.integers(1, n))
         chosen = rng.choice(n, size, replace=False).tolist()
 
-        def agreeing(group):
+        def agreeing(group, labels=labels, kinds=kinds):
             first = [sum(labels[i] == j for i in group) for j in range(kinds)]
             return sum(a * (labels.count(j) - a) for j, a in enumerate(first))
 

@@ -141,6 +141,36 @@ def test_a_two_robot_run_has_rows_populations_and_metadata_per_robot(tmp_path):
         assert figures[name]["steps"] == 40.0 and figures[name]["in_band"] == pytest.approx(mine["paid"] / 40, rel=1e-12)
 
 
+def test_a_run_folder_is_judged_in_the_options_it_was_run_with(tmp_path, capsys):
+    """``evaluate`` and ``agree`` read a run folder's task options from its run.json (a
+    two-robot run needs no --option robots=2); --option changes the world it is judged in,
+    not its robots (an error naming both values); runs of other options are not judged
+    together."""
+    from ics_lab import cli
+
+    run(SPEC, tmp_path / "two")
+    two = str(tmp_path / "two")
+    assert cli.main(["evaluate", "wall_follow", "--policy", two, "--episodes", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "robot0" in out and "robot1" in out
+    expected = evaluate(RunSpec("wall_follow", task_options=TWO), two, episodes=1)
+    assert f"{expected['robot1']['in_band']:.3f}" in out
+    assert cli.main(["evaluate", "wall_follow", "--policy", two, "--episodes", "1", "--option", "arena=lshape"]) == 0
+    capsys.readouterr()
+    assert cli.main(["agree", "wall_follow", f"{two}/population-robot0.npz", f"{two}/population-robot1.npz",
+                     "--episodes", "1"]) == 0
+    assert "agreement of greedy actions" in capsys.readouterr().out
+    for argv, names in ((["evaluate", "wall_follow", "--policy", two, "--option", "robots=1"],
+                         ("--option robots=1", "robots=2", two)),):
+        assert cli.main(argv) == 2
+        err = capsys.readouterr().err
+        assert all(name in err for name in names) and len(err.strip().splitlines()) == 1, err
+    run(RunSpec("wall_follow", problems=1, task_options={"episode_steps": 40}), tmp_path / "one")
+    assert cli.main(["evaluate", "wall_follow", "--policy", two, str(tmp_path / "one")]) == 2
+    err = capsys.readouterr().err
+    assert "other task options (robots=2 and 1)" in err and "--option robots=VALUE" in err
+
+
 def test_the_command_line_two_robot_run_and_its_recording(tmp_path):
     out = tmp_path / "two"
     proc = command("run", "wall_follow", "--option", "robots=2", "--option", "episode_steps=30", "--teacher",
@@ -176,17 +206,19 @@ def test_the_command_line_two_robot_run_and_its_recording(tmp_path):
     agree = command("agree", "wall_follow", str(out), str(out), "--option", "robots=2", "--robot", "robot1",
                  "--episodes", "1")
     assert agree.returncode == 0, agree.stderr
-    # robot1's population against itself: per sampled state (robot1's, 300 of one episode), the
+    # robot1's population against itself: per sampled state (robot1's, 30 of one episode: the
+    # run's episodes, read from its run.json, as its robots=2 is), the
     # chance that two greedy steps that break ties at random take the same action, 1/|A| for the
     # set A of its best actions (1 where no rule matches: the random coverer suggests nothing)
-    states = sample_states(RunSpec("wall_follow", task_options={"robots": 2}), episodes=1, robot=1)
+    states = sample_states(RunSpec("wall_follow", task_options={"robots": 2, "episode_steps": 30}), episodes=1,
+                           robot=1)
     chances = []
     for bits in states:
         pa = robot1.prediction_array(bits)
         advocated = ~np.isnan(pa)
         chances.append(1.0 if not advocated.any() else 1.0 / (advocated & (pa == pa[advocated].max())).sum())
     title, _, first, second = agree.stdout.splitlines()
-    assert title == f"agreement of greedy actions on {len(states)} sampled sensor states" and len(states) == 300
+    assert title == f"agreement of greedy actions on {len(states)} sampled sensor states" and len(states) == 30
     agreed = f"{np.mean(chances):.2f}"
     assert first.split()[-2:] == [agreed, agreed] and second.split()[-2:] == [agreed, agreed], agree.stdout
 

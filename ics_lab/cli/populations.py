@@ -10,10 +10,20 @@ from ics_lab.cli.report import basic_rules_text, compactions_text, evaluation_te
 from ics_lab.errors import ConfigError
 
 
+def _judging_spec(args: argparse.Namespace, paths: list[str]):
+    """The task of ``args`` in the options its run folders among ``paths`` were run with, the
+    given --option over them (``judging_options``)."""
+    from ics_lab.populations.evaluate import judging_options
+    from ics_lab.runs.run import RunSpec
+
+    given = task_spec(args, args.task).task_options
+    return RunSpec(task=args.task, task_options=judging_options(args.task, paths, given))
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
     from ics_lab.populations.evaluate import evaluations
 
-    print(evaluation_text(evaluations(task_spec(args, args.task), args.policy, args.episodes, args.seed),
+    print(evaluation_text(evaluations(_judging_spec(args, args.policy), args.policy, args.episodes, args.seed),
                           args.episodes), end="")
     return 0
 
@@ -24,7 +34,9 @@ def add_evaluate(sub: argparse._SubParsersAction) -> None:
                         description="Run greedy episodes (no learning, no teaching) of each --policy and print "
                         "the task's metrics: 'random', a teacher spec, or a population (.npz or run folder). In a "
                         "task of several robots (--option robots=N) every robot follows the policy, a run folder "
-                        "gives each robot its own population, and each robot's metrics are printed.")
+                        "gives each robot its own population, and each robot's metrics are printed. Run folders "
+                        "give the task options they were run with (every option their run.json records); --option "
+                        "changes the world they are judged in (arena=lshape), not their robots.")
     ev.add_argument("task", metavar="TASK")
     ev.add_argument("--policy", action="extend", nargs="+", required=True, metavar="POLICY",
                     help="random, a teacher spec, or a population (.npz, a run folder, or a snapshot folder of "
@@ -73,7 +85,7 @@ def cmd_agree(args: argparse.Namespace) -> int:
     from ics_lab.populations.evaluate import agree_with_teacher, compare_populations
 
     if args.teacher is not None:
-        found = agree_with_teacher(task_spec(args, args.task), args.populations, args.teacher,
+        found = agree_with_teacher(_judging_spec(args, args.populations), args.populations, args.teacher,
                                    episodes=args.episodes, robot=args.robot)
         print(f"agreement with {found.teacher}'s advice on the {found.n_states} steps it advised when it drove "
               f"({args.episodes} episodes, {found.n_distinct} distinct sensor states)")
@@ -82,8 +94,8 @@ def cmd_agree(args: argparse.Namespace) -> int:
         if len(args.populations) < 2:
             return 0
         print()
-    n_states, matrix = compare_populations(task_spec(args, args.task), args.populations, episodes=args.episodes,
-                                           robot=args.robot, states=args.states)
+    n_states, matrix = compare_populations(_judging_spec(args, args.populations), args.populations,
+                                           episodes=args.episodes, robot=args.robot, states=args.states)
     what = "sensor states met in the populations' own greedy episodes" if args.states == "learned" else \
         "sampled sensor states"
     print(f"agreement of greedy actions on {n_states} {what}")

@@ -682,10 +682,9 @@ def group_report(found: GroupDifferences, limit: int = 10, full: bool = False) -
     if 1 / best >= found.alpha:
         lines.append(f"warning: with {n1} and {n2} learners no state or rule can reach p < {found.alpha:g} (the "
                      f"smallest p is {1 / best:.2g}): compare more seeds a group")
-    for kind, tests, total, of in (("states", found.states, found.n_states,
-                                    f"{found.n_states} distinct states compared ({found.n_visits} visits)"),
-                                   ("rules", found.rules, found.n_rules,
-                                    f"{found.n_rules} rules held reliably by some learner")):
+    for kind, tests, of in (("states", found.states,
+                             f"{found.n_states} distinct states compared ({found.n_visits} visits)"),
+                            ("rules", found.rules, f"{found.n_rules} rules held reliably by some learner")):
         significant = found.significant(tests)
         majority = sum(t.between > 0.5 for t in tests)
         both = sum(t.between > 0.5 for t in significant)

@@ -48,6 +48,57 @@ def _closed_task(spec: RunSpec, robot: str | None) -> tuple[Task, int]:
     return task, names.index(robot) if robot is not None else 0
 
 
+def _recorded(path: str) -> tuple[str, dict[str, Any]] | None:
+    """(the task, every task option) a run folder, a snapshot folder of one, or a population
+    file in one was run with, from its run.json; None for anything else (a teacher, random, a
+    bare file)."""
+    where = Path(path)
+    if where.is_file():
+        where = where.parent
+    if not where.is_dir():
+        return None
+    meta = run_json(where)
+    if meta is None:
+        return None
+    options = meta.get("task_options") or meta.get("spec", {}).get("task_options") or {}
+    return str(meta.get("spec", {}).get("task")), dict(options)
+
+
+def _robots(task: str, options: dict[str, Any]) -> list[tuple]:
+    built = load_task(task)(np.random.default_rng(0), **options)
+    built.close()
+    return [(r.name, r.bit_names, r.action_names) for r in built.robots]
+
+
+def judging_options(task: str, paths: list[str], given: dict[str, Any]) -> dict[str, Any]:
+    """The task options to judge populations in: those the run folders among ``paths`` were
+    run with (run.json's record of every option; the runs must agree), with the ``given``
+    ones over them: a run learned in one room can be judged in another (``arena``). A given
+    option that would change the robots the runs learned for (their names, bits or actions:
+    ``robots``, an encoder's, ``team_size``) is an error naming both values. Without runs
+    among ``paths``, the ``given`` options alone."""
+    runs = [(path, found) for path in paths if (found := _recorded(path)) is not None]
+    if not runs:
+        return dict(given)
+    for path, (held, _) in runs:
+        if held != task:
+            raise ConfigError(f"{path}: a run of task {held!r}, not {task!r}")
+    first, (_, options) = runs[0]
+    for path, (_, theirs) in runs[1:]:
+        if theirs != options:
+            key = next(k for k in sorted(set(options) | set(theirs)) if options.get(k) != theirs.get(k))
+            raise ConfigError(f"{first} and {path} were run with other task options ({key}={options.get(key)!r} and "
+                              f"{theirs.get(key)!r}): judge runs of one setting together, or set it with "
+                              f"--option {key}=VALUE")
+    merged = {**options, **given}
+    if merged != options and _robots(task, merged) != _robots(task, options):
+        changed = [k for k in given if options.get(k) != given[k]]
+        named = ", ".join(f"--option {k}={given[k]} ({first} was run with {k}={options.get(k)!r})" for k in changed)
+        raise ConfigError(f"{named}: that gives the task other robots, sensors or actions than the run's; drop it "
+                          "to judge the run as it learned")
+    return merged
+
+
 def evaluations(spec: RunSpec, policies: list[PolicySource | str], episodes: int = 5,
                 seed: int = 2024) -> dict[str, dict[str, dict[str, float]]]:
     """``evaluate`` of each policy, on the same episodes: {policy label: {robot: {metric: mean}}}."""
