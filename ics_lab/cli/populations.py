@@ -166,8 +166,8 @@ def add_differences(sub: argparse._SubParsersAction) -> None:
                         "every bit they share). Bit and action names come from the run folders' run.json, else from "
                         "--task. A run folder of several robots stands for each of its robots unless --robot names "
                         "one. With two --group (a condition's runs, a seed each), the states and rules whose answers "
-                        "differ between the groups more than between the seeds of one group: Fisher's exact test "
-                        "of each, corrected for the number tested (--correction).")
+                        "differ between the groups more than between the seeds of one group: an exact permutation "
+                        "test of each, corrected for the number tested (--correction).")
     df.add_argument("populations", nargs="*", metavar="POPULATION", help="population.npz files or run folders")
     df.add_argument("--group", action="append", nargs="+", default=[], metavar="NAME_OR_RUN",
                     help="a group to compare: its name, then its runs (population files or run folders, one seed "

@@ -519,7 +519,8 @@ class GroupTest:
     """One state or rule compared between two groups. ``answers``: per learner (the first group's,
     then the second's), the greedy actions (a state; None: no rule) or whether it holds the rule
     reliably (a rule); ``between``/``within``: the share of the pairs of learners of different
-    groups / of one group whose answers differ; ``p``: Fisher's exact test; ``adjusted``: after the
+    groups / of one group whose answers differ; ``p``: the exact permutation test (``exact_apart``);
+    ``least``: the smallest p its margins allow; ``adjusted``: after the
     correction; ``visits``: how often a state was met (a rule: 0)."""
 
     care: int
@@ -617,7 +618,7 @@ def group_differences(first: Sequence[XCS], second: Sequence[XCS], bit_names: Se
                       reliability: Reliability = Reliability(), correction: str = "holm",
                       alpha: float = 0.05) -> GroupDifferences:
     """The states and rules whose answers differ between two groups of learners more than within
-    them (the comment above): each tested by Fisher's exact test and corrected (``holm`` or
+    them (the comment above): each tested by the exact permutation test and corrected (``holm`` or
     ``bh``, Benjamini-Hochberg) over the states, and apart over the rules, tested; ranked by the
     adjusted p-value, then by how much more the pairs between the groups differ than those within."""
     if correction not in CORRECTIONS:
