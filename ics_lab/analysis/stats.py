@@ -1,6 +1,6 @@
 """Statistics for comparing teachers and learned programs: bootstrap intervals (of a mean, a
-difference and a ratio of means), Mann-Whitney U with effect sizes, Fisher's exact test of a
-2 x k table (Freeman-Halton), Holm and Benjamini-Hochberg.
+difference and a ratio of means), Mann-Whitney U with effect sizes, an exact permutation
+test of two groups' answers in a 2 x k table (exact_apart), Holm and Benjamini-Hochberg.
 
 Every function is deterministic: the bootstrap draws from its own seeded generator.
 """
