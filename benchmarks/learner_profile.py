@@ -23,6 +23,8 @@ from __future__ import annotations
 import os
 import sys
 
+import _one_thread  # noqa: I001  (one thread per process: before numpy)
+
 AVX512 = "X86_V4 AVX512_ICL AVX512_SPR"
 if "--without-avx512" in sys.argv[1:] and os.environ.get("NPY_DISABLE_CPU_FEATURES") != AVX512:
     os.environ["NPY_DISABLE_CPU_FEATURES"] = AVX512  # read once, when numpy is first imported
@@ -152,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     disabled = os.environ.get("NPY_DISABLE_CPU_FEATURES", "")
     print(f"Woods2, {args.pairs} pairs, N={config.N}, {steps} steps (explore and exploit); numpy {np.__version__}, "
           f"AVX512F {'on' if features.get('AVX512F') else 'off'}"
-          f"{f' (disabled: {disabled})' if disabled else ''}")
+          f"{f' (disabled: {disabled})' if disabled else ''}; {_one_thread.described()}")
     print(f"{'phase':20s} {'calls/step':>10s} {'us/call':>9s} {'us/step':>9s} {'share':>7s}")
     total = sum(timers.seconds.values())
     for phase in [p for p, _, _ in PHASES] + ["other"]:

@@ -14,6 +14,8 @@ printed on its own.
 
 from __future__ import annotations
 
+import _one_thread  # noqa: F401, I001  (one thread per process: before numpy, MuJoCo and OpenCV)
+
 import argparse
 import statistics
 import tempfile

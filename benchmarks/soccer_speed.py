@@ -26,6 +26,8 @@ default), the two loops differ by that work too.
 
 from __future__ import annotations
 
+import _one_thread  # noqa: F401, I001  (one thread per process: before numpy, MuJoCo and OpenCV)
+
 import argparse
 import math
 import os

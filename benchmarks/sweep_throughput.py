@@ -9,6 +9,8 @@ this process; more workers are spawned processes, whose start-up is part of the 
 
 from __future__ import annotations
 
+import _one_thread  # noqa: F401, I001  (one thread per process: before numpy, MuJoCo and OpenCV)
+
 import argparse
 import tempfile
 import time

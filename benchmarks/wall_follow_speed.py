@@ -15,6 +15,8 @@ tree (benchmarks/_side_by_side.py) and prints both and their ratio.
 
 from __future__ import annotations
 
+import _one_thread  # noqa: F401, I001  (one thread per process: before numpy, MuJoCo and OpenCV)
+
 import argparse
 import time
 

@@ -15,6 +15,8 @@ xcsf comes with the ``dev`` extra, which ``scripts/setup`` installs.
 
 from __future__ import annotations
 
+import _one_thread  # noqa: F401, I001  (one thread per process: before numpy, MuJoCo and OpenCV)
+
 import argparse
 import os
 import sys
