@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -293,11 +294,16 @@ def test_evaluate_and_agree_commands(tmp_path):
     assert n == 300 and title == "agreement of greedy actions on 300 sampled sensor states"  # one episode of 300 steps
     assert first.split()[-2:] == [f"{matrix[0, 0]:.2f}", f"{matrix[0, 1]:.2f}"]
     assert second.split()[-2:] == [f"{matrix[1, 0]:.2f}", f"{matrix[1, 1]:.2f}"]
+    bare = tmp_path / "bare" / "woods2.npz"
+    bare.parent.mkdir()
+    shutil.copy(tmp_path / "w" / "population.npz", bare)
     for args, needle in [
         (["evaluate", "wall_follow", "--policy", "random", "--episodes", "0"], "--episodes 0"),
         (["evaluate", "wall_follow", "--policy", "random", "--seed", "-1"], "--seed -1"),
         (["evaluate", "wall_follow", "--policy", "runs/nothing-here"], "a population is a .npz"),
-        (["evaluate", "wall_follow", "--policy", str(tmp_path / "w" / "population.npz")], "8 actions"),
+        (["evaluate", "wall_follow", "--policy", str(tmp_path / "w" / "population.npz")],
+         "a run of task 'woods2', not 'wall_follow'"),  # its run.json names the task
+        (["evaluate", "wall_follow", "--policy", str(bare)], "8 actions"),  # no run.json: the actions tell
         (["agree", "wall_follow", str(tmp_path / "a" / "population.npz")], "two or more"),
         (["evaluate", "wall_follow", "--policy", "random", "--option", "band=0.02,0.1"], "band"),
         (["evaluate", "wall_follow", "--policy", "random", "--option", "ir_sensors=left,lft"], "'ir_lft' is unknown"),
