@@ -12,6 +12,7 @@ own cost can be read off.
 
     python benchmarks/learner_profile.py [--pairs 2000] [--seed 0]
     python benchmarks/learner_profile.py --without-avx512        (numpy as on a CPU without AVX-512)
+    python benchmarks/learner_profile.py --N 400,800,1600,3200,6400   (the cost per step against N)
     python benchmarks/learner_profile.py --baseline REV [--turns 5]
 
 ``--without-avx512`` sets NPY_DISABLE_CPU_FEATURES before numpy is imported (it runs the
@@ -127,34 +128,49 @@ def run(xcs: XCS, task: Any, pairs: int) -> tuple[float, int]:
     return learner_seconds, steps
 
 
+def measure(config: XCSConfig, pairs: int, seed: int, timed: bool) -> tuple[float, int, Timers | None, XCS]:
+    """One run of the protocol: (seconds in the learner, steps, the timers or None, the learner)."""
+    woods2 = load_task("woods2")
+    task_seed, learner_seed = np.random.SeedSequence(seed).generate_state(2)
+    task = woods2(np.random.default_rng(task_seed))
+    xcs = XCS(config, n_actions=8, n_bits=24, seed=int(learner_seed) % 2**31)
+    timers = instrument(xcs) if timed else None
+    seconds, steps = run(xcs, task, pairs)
+    return seconds, steps, timers, xcs
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--pairs", type=int, default=2000, help="explore+exploit problem pairs (default 2000)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--N", default=None, metavar="N[,N...]",
+                        help="population sizes: several give a table of the cost per step against N (default: "
+                        "Woods2's, 800, phase by phase)")
     parser.add_argument("--without-avx512", action="store_true",
                         help="numpy as on a CPU without AVX-512 (NPY_DISABLE_CPU_FEATURES, set in a fresh process)")
     add_options(parser)
     args = parser.parse_args(argv)
     if args.baseline:
         return side_by_side("learner_profile.py", args.baseline, args.turns, forwarded(argv), FIGURES)
-    woods2 = load_task("woods2")
-    config = XCSConfig().replace(**woods2.xcs_defaults)
-    task_seed, learner_seed = np.random.SeedSequence(args.seed).generate_state(2)
-    figures = []
-    for timed in (True, False):
-        task = woods2(np.random.default_rng(task_seed))
-        xcs = XCS(config, n_actions=8, n_bits=24, seed=int(learner_seed) % 2**31)
-        timers = instrument(xcs) if timed else None
-        seconds, steps = run(xcs, task, args.pairs)
-        figures.append((seconds, steps, timers))
-    (seconds, steps, timers), (plain, plain_steps, _) = figures
-    assert steps == plain_steps, "the instrumented run took other steps than the plain one"
+    config = XCSConfig().replace(**load_task("woods2").xcs_defaults)
+    try:
+        sizes = [int(n) for n in args.N.split(",")] if args.N else [config.N]
+    except ValueError:
+        parser.error(f"--N {args.N}: give population sizes as integers, e.g. --N 400,800,1600")
+    if any(n < 8 for n in sizes):
+        parser.error(f"--N {args.N}: a population size is at least 8 (Woods2's 8 actions must fit)")
     from numpy._core._multiarray_umath import __cpu_features__ as features
 
     disabled = os.environ.get("NPY_DISABLE_CPU_FEATURES", "")
-    print(f"Woods2, {args.pairs} pairs, N={config.N}, {steps} steps (explore and exploit); numpy {np.__version__}, "
-          f"AVX512F {'on' if features.get('AVX512F') else 'off'}"
+    print(f"Woods2, {args.pairs} pairs; numpy {np.__version__}, AVX512F {'on' if features.get('AVX512F') else 'off'}"
           f"{f' (disabled: {disabled})' if disabled else ''}; {_one_thread.described()}")
+    if len(sizes) > 1:
+        return scaling(config, sizes, args.pairs, args.seed)
+    config = config.replace(N=sizes[0])
+    seconds, steps, timers, _ = measure(config, args.pairs, args.seed, timed=True)
+    plain, plain_steps, _, _ = measure(config, args.pairs, args.seed, timed=False)
+    assert steps == plain_steps, "the instrumented run took other steps than the plain one"
+    print(f"N={config.N}, {steps} steps (explore and exploit)")
     print(f"{'phase':20s} {'calls/step':>10s} {'us/call':>9s} {'us/step':>9s} {'share':>7s}")
     total = sum(timers.seconds.values())
     for phase in [p for p, _, _ in PHASES] + ["other"]:
@@ -165,6 +181,22 @@ def main(argv: list[str] | None = None) -> int:
     print(f"uninstrumented {1e6 * plain / steps:.2f} us per step")
     return 0
 
+
+SCALING_PHASES = ("match", "update", "GA", "deletion")
+
+
+def scaling(config: XCSConfig, sizes: list[int], pairs: int, seed: int) -> int:
+    """The cost per step against the population size: the plain learner's time, and the shares
+    of the phases that grow with it, from an instrumented run of the same seed."""
+    print(f"{'N':>6s} {'macro':>6s} {'us/step':>8s} " + " ".join(f"{p:>9s}" for p in SCALING_PHASES))
+    for n in sizes:
+        sized = config.replace(N=n)
+        plain, steps, _, xcs = measure(sized, pairs, seed, timed=False)
+        _, _, timers, _ = measure(sized, pairs, seed, timed=True)
+        total = sum(timers.seconds.values())
+        print(f"{n:6d} {xcs.pop.macro_size:6d} {1e6 * plain / steps:8.2f} "
+              + " ".join(f"{timers.seconds[p] / total:9.1%}" for p in SCALING_PHASES), flush=True)
+    return 0
 
 if __name__ == "__main__":
     raise SystemExit(main())

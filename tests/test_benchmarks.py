@@ -25,3 +25,12 @@ def test_the_learner_profile_accounts_for_the_learners_time():
     phases = float(re.search(r"the phases sum to ([0-9.]+)\)", out).group(1))
     assert 0.8 * total <= phases <= total, out  # the phases hold the learner's time, the timers' own cost aside
     assert re.search(r"^uninstrumented [0-9.]+ us per step", out, re.M), out
+
+
+def test_the_learner_profile_tables_the_cost_against_the_population_size():
+    out = subprocess.run([sys.executable, "learner_profile.py", "--pairs", "10", "--N", "40,80"], cwd=ROOT / "benchmarks",
+                         capture_output=True, text=True, timeout=120, check=True).stdout
+    rows = re.findall(r"^\s+(\d+)\s+(\d+)\s+([0-9.]+)\s+([0-9.]+)%\s+([0-9.]+)%\s+([0-9.]+)%\s+([0-9.]+)%$", out, re.M)
+    assert [int(r[0]) for r in rows] == [40, 80], out
+    assert all(0 < int(macro) <= n for n, macro, *_ in ((int(r[0]), r[1]) for r in rows)), out  # at most N rules
+    assert all(float(r[2]) > 0 and sum(map(float, r[3:])) <= 100.0 for r in rows), out
