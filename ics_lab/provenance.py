@@ -114,8 +114,8 @@ def difference(held: dict[str, Any] | None, here: dict[str, Any]) -> str:
         if held_inputs.get(option) != inputs.get(option):
             if option.startswith("teacher."):
                 what = f"teacher parameter {option.removeprefix('teacher.')}"
-            elif option == "init_rules":
-                what = "--init-rules"
+            elif option == "init_rules" or option.startswith("init_rules."):
+                what = "--init-rules" + (f" of {option.removeprefix('init_rules.')}" if "." in option else "")
             else:
                 what = f"task option {option}"
             return f"the file of {what} was {held_inputs.get(option)} there, {inputs.get(option)} here"

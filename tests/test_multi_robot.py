@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -17,7 +18,7 @@ from ics_lab.errors import ConfigError, UnknownNameError
 from ics_lab.cli.report import compare_text
 from ics_lab.sweeps.compare import compare
 from ics_lab.populations.evaluate import evaluate, sample_states
-from ics_lab.runs.run import RunSpec, run
+from ics_lab.runs.run import RunSpec, build, computed_with, init_rules_files, run
 from ics_lab.store.populations import load_population
 from ics_lab.sweeps.sweep import Sweep
 from ics_lab.plugins import load_task, parse_teachers
@@ -139,6 +140,52 @@ def test_a_two_robot_run_has_rows_populations_and_metadata_per_robot(tmp_path):
     for name, mine in zip(("robot0", "robot1"), expected):
         assert figures[name] == {k: v for k, v in mine.items() if k != "paid"}, name
         assert figures[name]["steps"] == 40.0 and figures[name]["in_band"] == pytest.approx(mine["paid"] / 40, rel=1e-12)
+
+
+def test_init_rules_give_each_robot_its_own(tmp_path):
+    """A run folder of several robots starts each robot from its namesake's rules; robot=FILE
+    parts give robots their own sources (robots not named start empty); each source is an input
+    of the run's provenance."""
+    run(SPEC, tmp_path / "a")
+    held = {name: load_population(tmp_path / "a", name).population.columns() for name in ("robot0", "robot1")}
+
+    def rules(spec: RunSpec) -> list:
+        task, sessions, _ = build(spec)
+        task.close()
+        return [sorted(zip(s.xcs.population.columns()["condition"], s.xcs.population.columns()["action"]))
+                for s in sessions]
+
+    def wanted(name: str) -> list:
+        return sorted(zip(held[name]["condition"], held[name]["action"]))
+
+    assert wanted("robot0") != wanted("robot1")  # taught and untaught: different rules
+    spec = RunSpec("wall_follow", task_options=TWO, init_rules=str(tmp_path / "a"))
+    assert rules(spec) == [wanted("robot0"), wanted("robot1")]
+    one = str(tmp_path / "a" / "population-robot0.npz")
+    assert rules(RunSpec("wall_follow", task_options=TWO, init_rules=f"robot1={one}")) == [[], wanted("robot0")]
+    both = f"robot0={tmp_path / 'a' / 'population-robot1.npz'}+robot1={one}"
+    assert rules(RunSpec("wall_follow", task_options=TWO, init_rules=both)) == [wanted("robot1"), wanted("robot0")]
+    assert rules(RunSpec("wall_follow", task_options=TWO, init_rules=one)) == [wanted("robot0")] * 2
+    inputs = computed_with(RunSpec("wall_follow", task_options=TWO, init_rules=both))["inputs"]
+    assert {"init_rules.robot0", "init_rules.robot1"} <= set(inputs) and "init_rules" not in inputs
+    with pytest.raises(UnknownNameError, match="no robot named 'robot7'; this task's robots are robot0, robot1"):
+        build(RunSpec("wall_follow", task_options=TWO, init_rules=f"robot7={one}"))
+    with pytest.raises(ConfigError, match="names robot 'robot1' twice"):
+        build(RunSpec("wall_follow", task_options=TWO, init_rules=f"robot1={one}+robot1={one}"))
+    renamed = tmp_path / "b"  # a run of robots named otherwise: which starts from which is not plain
+    shutil.copytree(tmp_path / "a", renamed)
+    meta = json.loads((renamed / "run.json").read_text())
+    for record, name in zip(meta["robots"], ("left", "right")):
+        (renamed / record["population"]).rename(renamed / f"population-{name}.npz")
+        record["name"], record["population"] = name, f"population-{name}.npz"
+    (renamed / "run.json").write_text(json.dumps(meta))
+    with pytest.raises(ConfigError, match="a run of robots left, right, none named 'robot0': say which robot"):
+        build(RunSpec("wall_follow", init_rules=str(renamed)))
+    # a folder whose name holds + and = is one source, not robots' parts
+    odd = tmp_path / "striker+none-task.reward=band"
+    shutil.copytree(tmp_path / "a", odd)
+    assert init_rules_files(str(odd)) == {None: str(odd)}
+    assert rules(RunSpec("wall_follow", task_options=TWO, init_rules=str(odd))) == [wanted("robot0"), wanted("robot1")]
 
 
 def test_a_run_folder_is_judged_in_the_options_it_was_run_with(tmp_path, capsys):

@@ -16,6 +16,7 @@ import dataclasses
 import functools
 import hashlib
 import json
+import re
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -29,7 +30,7 @@ from ics_lab.errors import ConfigError, FileFormatError, IcsLabError, UnknownNam
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL, Recorder, RunDescription
 from ics_lab.runs.driver import Driver, Pacer
 from ics_lab.mining.recycling import recycle
-from ics_lab.store.populations import load_rules, population_files
+from ics_lab.store.populations import load_rules, population_entries, population_files
 from ics_lab.store.results import write_table
 from ics_lab.store.folders import SESSION_FILE, SNAPSHOTS, claim_run_folder, clear_run_folder, clear_snapshots, \
     snapshot_name
@@ -120,8 +121,10 @@ class RunSpec:
     # Recycling: the learners start from the rules of a rule table or a population, mapped by name.
     init_rules: str | None = _teaching(None, "init.rules", "--init-rules", _rules_file,
                                        "start every learner from the rules of FILE (a rule table of ics-lab rules "
-                                       "export, a population .npz or a run folder), mapped by bit and action name; "
-                                       "none: an empty population")
+                                       "export, a population .npz or a run folder; a run folder of several robots "
+                                       "gives each robot its namesake's), or each robot from its own: "
+                                       "robot0=FILE+robot1=FILE; mapped by bit and action name; none: an empty "
+                                       "population")
     init_parameters: str = _teaching("keep", "init.parameters", "--init-parameters", str,
                                      "with --init-rules: keep the rules' prediction, error, fitness and experience, "
                                      "or reset them to the learner's initial values", INIT_PARAMETERS)
@@ -290,7 +293,8 @@ def computed_with(spec: RunSpec | None = None) -> dict[str, Any]:
         if isinstance(value, str) and value and Path(value).is_file():
             inputs[name] = hashlib.sha256(Path(value).read_bytes()).hexdigest()[:16]
     if spec is not None and spec.init_rules is not None:  # the initial rules are an input too
-        inputs["init_rules"] = _fingerprint(Path(spec.init_rules))
+        for robot, source in init_rules_files(spec.init_rules).items():
+            inputs["init_rules" if robot is None else f"init_rules.{robot}"] = _fingerprint(Path(source))
     if spec is not None:
         for key, path in teacher_inputs(spec.teacher).items():
             inputs[key] = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
@@ -330,17 +334,62 @@ def _fingerprint(path: Path) -> str:
     return digest.hexdigest()[:16] if files else ""
 
 
+# ``--init-rules robot0=FILE+robot1=FILE``: a part starts where a robot's name and "=" follow a
+# + or a comma, so that the + and = of run folders' names ("striker+goalkeeper-s10",
+# "none-task.reward=cooperative-s10") stay inside their paths; a whole text that is a path is one.
+_ROBOT_RULES = re.compile(r"[+,](?=[A-Za-z_][A-Za-z0-9_]*=)")
+_ROBOT_PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)=(.+)", re.S)
+
+
+def init_rules_files(text: str) -> dict[str | None, str]:
+    """``--init-rules`` as files by robot: ``{None: FILE}`` (one source for every robot) or
+    ``{robot: FILE, ...}`` from ``robot0=FILE+robot1=FILE`` (robots not named start empty)."""
+    if Path(text).exists():
+        return {None: text}
+    parts = [part.strip() for part in _ROBOT_RULES.split(text)]
+    found = [_ROBOT_PART.fullmatch(part) for part in parts]
+    if not all(found):
+        return {None: text}
+    files: dict[str | None, str] = {}
+    for match in found:
+        if match[1] in files:
+            raise ConfigError(f"--init-rules {text!r} names robot {match[1]!r} twice; give each robot one source")
+        files[match[1]] = match[2].strip()
+    return files
+
+
 def initial_rules(path: str, xcs: XCS, task: Task, robot: int, parameters: str) -> int:
-    """Put the rules of ``path`` (``--init-rules``) into robot ``robot``'s new learner, mapped by
-    name; every error names the option and the file."""
+    """Put the rules that ``path`` (``--init-rules``) gives robot ``robot`` into its new learner,
+    mapped by name, and return how many; every error names the option and the file.
+
+    ``path`` is one source for every robot, or ``robot0=FILE+robot1=FILE`` (a robot not named
+    starts empty). A run folder of several robots gives each robot of the task its robot of the
+    same name (a run folder of one robot gives every robot its rules)."""
     named = task.robots[robot]
+    files = init_rules_files(path)
+    names = [r.name for r in task.robots]
+    unknown = [name for name in files if name is not None and name not in names]
+    if unknown:
+        raise UnknownNameError(f"--init-rules {path!r}: no robot named {unknown[0]!r}; this task's robots are "
+                               f"{', '.join(names)}")
+    source = files.get(None, files.get(named.name))
+    if source is None:
+        return 0
     try:
-        table = load_rules(path, task=task.name, fallback=True)
+        of_robot = None
+        if Path(source).is_dir() and len(population_entries(source, None)) > 1:
+            held = [entry.robot for entry in population_entries(source, None)]
+            if named.name not in held:
+                raise ConfigError(f"a run of robots {', '.join(held)}, none named {named.name!r}: say which "
+                                  f"robot starts from which, e.g. --init-rules {named.name}={source}/population-"
+                                  f"{held[0]}.npz")
+            of_robot = named.name
+        table = load_rules(source, of_robot, task=task.name, fallback=True)
         return recycle(xcs, table, named.bit_names, named.action_names, parameters,
                        target=f"{named.name} of task {task.name!r}")
     except IcsLabError as exc:
         text = str(exc)
-        text = text if text.startswith(str(path)) else f"{path}: {text}"
+        text = text if text.startswith(str(source)) else f"{source}: {text}"
         raise type(exc)(f"--init-rules {text}") from None
 
 
