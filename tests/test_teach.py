@@ -16,6 +16,7 @@ import os
 import pty
 import re
 import select
+import signal
 import subprocess
 import sys
 import time
@@ -275,6 +276,57 @@ def test_a_person_teaches_at_the_keyboard_in_a_terminal(tmp_path):
     meta = json.loads((out / "run.json").read_text())
     assert meta["robots"][0]["teacher"] == "keyboard" and meta["spec"]["teacher"] == "keyboard"
     assert xcs.time >= len(taught)
+
+
+@pytest.mark.parametrize("stop", ["SIGHUP", "SIGTERM"])
+def test_a_hung_up_session_is_saved_and_replays(tmp_path, stop):
+    """A dropped ssh connection (SIGHUP) or a kill (SIGTERM) in the middle of teaching, in a
+    real pseudo-terminal: the session stops at its next step and saves the session file, the
+    population, results and run.json, says so on its last lines, and replays."""
+    out = tmp_path / "me"
+    term = Pty(["wall_follow", "--out", str(out), "--live", "off", "--realtime", "2", *SHORT])
+    try:
+        term.until(lambda s: s.startswith("[teaching]") and int(re.search(r"teachings (\d+)", s).group(1)) >= 3,
+                   keys=b"w")
+        term.proc.send_signal(getattr(signal, stop))
+        assert term.finish() == 0, term.screen.decode(errors="replace")[-2000:]
+    finally:
+        term.close()
+    screen = term.screen.decode(errors="replace")
+    assert f"session ended (hung up: {stop})" in screen and f"hung up: {stop}: " in screen, screen[-1500:]
+    session = read_session(out / "teaching.jsonl")
+    assert session.end["reason"] == f"hung up: {stop}" and sum(s["mode"] == "teaching" for s in session.steps) >= 3
+    assert not (out / ".teaching.jsonl.partial").exists()
+    assert load_population(out).pop.macro_size > 0 and (out / "run.json").is_file()
+    replayed = run(RunSpec("wall_follow", f"replay:session={out / 'teaching.jsonl'}", problems=1,
+                           task_options={"episode_steps": 30}))
+    assert max(replayed.columns["taught_steps"]) > 0  # the saved session teaches a new learner
+
+
+class DroppedTerminal(io.StringIO):
+    """A status stream whose writes fail after ``after`` of them, as a hung-up terminal's do (EIO)."""
+
+    def __init__(self, after: int) -> None:
+        super().__init__()
+        self.left = after
+
+    def write(self, text: str) -> int:
+        self.left -= 1
+        if self.left < 0:
+            raise OSError(5, "Input/output error")
+        return super().write(text)
+
+
+def test_a_lost_terminal_ends_the_session_saved(tmp_path):
+    spec = RunSpec(task="wall_follow", problems=1, task_options={"episode_steps": 30}, trigger="any",
+                   teachings=None, steps_per_teaching=1)
+    device = FakeTerminal(zigzag)
+    result = teach(spec, tmp_path / "lost", TeachSettings(teacher="keyboard", live=None, realtime=1000.0, episodes=20),
+                   stream=DroppedTerminal(after=3), device=device, clock=device.clock)
+    assert result.reason == "the terminal was lost" and result.episodes < 20
+    session = read_session(result.session_file)
+    assert session.end["reason"] == "the terminal was lost" and session.steps
+    assert load_population(tmp_path / "lost").pop.macro_size > 0 and (tmp_path / "lost" / "run.json").is_file()
 
 
 def test_without_a_terminal_the_keyboard_teacher_says_what_it_needs(tmp_path):

@@ -114,9 +114,13 @@ def cmd_teach(args: argparse.Namespace) -> int:
                              episodes=args.episodes, alarm_distance=args.alarm_distance,
                              greedy=args.autonomous == "greedy", force=args.force)
     result = teach(spec, args.out, settings)
-    print(f"{result.reason}: {result.episodes} episodes, {result.steps} steps, {result.taught} taught; wrote "
-          f"{result.session_file}, {', '.join(str(Path(args.out) / f) for f in result.populations)}"
-          f"{', results, run.json' if result.episodes else ''}; replay it with --teacher replay:{result.session_file}")
+    try:
+        print(f"{result.reason}: {result.episodes} episodes, {result.steps} steps, {result.taught} taught; wrote "
+              f"{result.session_file}, {', '.join(str(Path(args.out) / f) for f in result.populations)}"
+              f"{', results, run.json' if result.episodes else ''}; replay it with --teacher "
+              f"replay:{result.session_file}", flush=True)
+    except OSError:  # the terminal is gone (a hang-up): the session is saved, and there is no one to tell
+        pass
     return 0
 
 

@@ -13,8 +13,9 @@ device gave (pause, learning off/on, save, faster/slower, quit) and redraws the 
 line: mode, learning, speed, teachings so far, the action and who chose it, the last taught
 rule in bit names, and the proximity alarm.
 
-At the end, however it comes (the quit key or button, Ctrl-C, the episodes done, an
-error), the session file is moved into place, and the folder gets what ``ics-lab run``
+At the end, however it comes (the quit key or button, Ctrl-C, the episodes done, a hang-up
+or a kill: SIGHUP or SIGTERM, as when an ssh connection drops, or a terminal that can no
+longer be written to; an error), the session file is moved into place, and the folder gets what ``ics-lab run``
 writes (``population.npz``, the results table of the episodes, ``run.json`` last), so
 that ``ics-lab population``, ``evaluate --policy DIR`` and ``differences`` read it; the
 teacher ``replay:DIR/teaching.jsonl`` gives the session to new learners.
@@ -22,12 +23,15 @@ teacher ``replay:DIR/teaching.jsonl`` gives the session to new learners.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import IO, Any
@@ -52,6 +56,40 @@ SPEEDS = (1 / 16, 16.0)  # the slowest and the fastest the +/- keys go
 
 class Quit(Exception):
     """The person quit (the quit key or button)."""
+
+
+class Stopped(Exception):
+    """The session was stopped from outside: a signal (SIGHUP, SIGTERM) or a lost terminal."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
+
+
+STOP_SIGNALS = ("SIGHUP", "SIGTERM")  # a dropped connection, a kill: the session is saved at the next step
+
+
+@contextlib.contextmanager
+def _stop_signals(state: dict) -> Iterator[None]:
+    """While teaching and saving, SIGHUP and SIGTERM only note themselves in ``state["stop"]``:
+    the step loop stops at its next step, where nothing is half-written, and the session is
+    saved."""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signals reach the main thread only
+        return
+    saved = {}
+
+    def note(number: int, frame: Any) -> None:
+        state["stop"] = state.get("stop") or f"hung up: {signal.Signals(number).name}"
+
+    for name in STOP_SIGNALS:
+        if hasattr(signal, name):
+            saved[name] = signal.signal(getattr(signal, name), note)
+    try:
+        yield
+    finally:
+        for name, handler in saved.items():
+            signal.signal(getattr(signal, name), handler)
 
 
 @dataclass
@@ -152,6 +190,16 @@ class StatusLine:
             self.tty = False
         self._last = ""
         self._last_mode = ""
+        self.lost = False  # a write failed: the terminal is gone (a hang-up), and nothing is shown any more
+
+    def _write(self, text: str) -> None:
+        if self.lost:
+            return
+        try:
+            self.stream.write(text)
+            self.stream.flush()
+        except (OSError, ValueError):  # EIO on a hung-up terminal, or a closed stream
+            self.lost = True
 
     def width(self) -> int:
         try:
@@ -164,18 +212,15 @@ class StatusLine:
         if self.tty:
             line = text[:self.width()]
             if line != self._last:
-                self.stream.write("\r" + line + "\x1b[K")
-                self.stream.flush()
+                self._write("\r" + line + "\x1b[K")
                 self._last = line
         elif mode != self._last_mode:
-            self.stream.write(text + "\n")
-            self.stream.flush()
+            self._write(text + "\n")
         self._last_mode = mode
 
     def say(self, text: str) -> None:
         """A message on a line of its own (the status line is drawn again after it)."""
-        self.stream.write(("\r\x1b[K" if self.tty else "") + text + "\n")
-        self.stream.flush()
+        self._write(("\r\x1b[K" if self.tty else "") + text + "\n")
         self._last = ""
         self._last_mode = ""
 
@@ -243,15 +288,17 @@ def teach(spec: RunSpec, out: str | Path, settings: TeachSettings, stream: IO[st
         with driver:  # opens the device: no terminal, no pad, no pygame: an error before anything is written
             with FolderLock(out):
                 claim_run_folder(out, settings.force)
-                return _session(spec, task, sessions, teacher_texts, session, me, robot, person, driver, pacer,
-                                settings, out, status, clock)
+                stop: dict[str, str | None] = {"stop": None}
+                with _stop_signals(stop):  # until the session is saved: a second signal waits for that too
+                    return _session(spec, task, sessions, teacher_texts, session, me, robot, person, driver, pacer,
+                                    settings, out, status, clock, stop)
     finally:
         task.close()
 
 
 def _session(spec: RunSpec, task: Any, sessions: list, teacher_texts: list[str], session: InteractiveSession,
              me: PersonTeacher, robot: Any, person: int, driver: Driver, pacer: Pacer, settings: TeachSettings,
-             out: Path, status: StatusLine, clock: Callable[[], float]) -> TeachResult:
+             out: Path, status: StatusLine, clock: Callable[[], float], stop: dict) -> TeachResult:
     recorder = None
     if settings.live is not None or settings.record:
         from ics_lab.display.records import RunDescription
@@ -271,7 +318,13 @@ def _session(spec: RunSpec, task: Any, sessions: list, teacher_texts: list[str],
                                    "actions": list(robot.action_names)})
     status.say(me.keys())
     files = population_files(tuple(r.name for r in task.robots))
-    state = {"paused": False, "problem": 0}
+    state: dict[str, Any] = {"paused": False, "problem": 0}
+
+    def stop_if_told() -> None:
+        if stop["stop"] is None and status.lost:
+            stop["stop"] = "the terminal was lost"
+        if stop["stop"] is not None:
+            raise Stopped(stop["stop"])
 
     def save_now() -> None:
         for learner, name in zip([s.xcs for s in sessions], files):
@@ -322,11 +375,13 @@ def _session(spec: RunSpec, task: Any, sessions: list, teacher_texts: list[str],
         log.step(clock() - start, state["problem"], view.step, driver.clock.sim_time - task.control_dt, session.mode,
                  session.learning, view.observation, actions[person], robot.action_names[actions[person]],
                  session.chosen_by, session.alarm)
+        stop_if_told()
         for name in me.poll():
             command(name)
         draw(actions[person])
         while state["paused"]:  # the loop waits; the device is still read
             time.sleep(0.05)
+            stop_if_told()
             for name in me.poll():
                 command(name)
             draw()
@@ -350,8 +405,9 @@ def _session(spec: RunSpec, task: Any, sessions: list, teacher_texts: list[str],
                 if recorder is not None:
                     recorder.end_problem(state["problem"], "explore", _figures(rows, task))
                 log.flush()
-        except (Quit, KeyboardInterrupt) as exc:
-            reason = "quit" if isinstance(exc, Quit) else "interrupted (Ctrl-C)"
+                stop_if_told()  # a signal between episodes
+        except (Quit, KeyboardInterrupt, Stopped) as exc:
+            reason = {Quit: "quit", Stopped: getattr(exc, "reason", "")}.get(type(exc), "interrupted (Ctrl-C)")
             if driver.clock.step and (not rows["problem"] or rows["problem"][-1] != state["problem"]):
                 stats = [c.end_problem(False, None) for c in sessions]  # the episode cut short
                 metric_names = append_rows(rows, metric_names, spec, task, sessions, teacher_texts, state["problem"],
