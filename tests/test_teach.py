@@ -301,6 +301,11 @@ def test_a_hung_up_session_is_saved_and_replays(tmp_path, stop):
     replayed = run(RunSpec("wall_follow", f"replay:session={out / 'teaching.jsonl'}", problems=1,
                            task_options={"episode_steps": 30}))
     assert max(replayed.columns["taught_steps"]) > 0  # the saved session teaches a new learner
+    again = subprocess.run([sys.executable, "-m", "ics_lab.cli", "run", "wall_follow", "--out", str(out)],
+                           capture_output=True, text=True, env=ENV, cwd=ROOT, timeout=120)
+    said = f"a teaching session of {len(session.steps)} steps, {len(session.taught())} taught, saved; it ended: " \
+           f"hung up: {stop}"
+    assert again.returncode == 2 and said in again.stderr and "--force" in again.stderr, again.stderr
 
 
 class DroppedTerminal(io.StringIO):
@@ -687,7 +692,8 @@ def test_a_killed_session_is_not_overwritten_by_the_next(tmp_path):
     log.flush()  # the process is killed here: only the partial file is left
     partial = folder / ".teaching.jsonl.partial"
     kept = partial.read_bytes()
-    with pytest.raises(ConfigError, match=r"already holds results \(\.teaching\.jsonl\.partial\).*--force"):
+    with pytest.raises(ConfigError, match=r"already holds results \(\.teaching\.jsonl\.partial\): a teaching session "
+                       r"cut off before it was saved \(0 steps written; the process was killed\).*--force"):
         teach_with(tmp_path, FakeTerminal(zigzag), episodes=1)
     assert partial.read_bytes() == kept
     result, _, session = teach_with(tmp_path, FakeTerminal(zigzag), episodes=1, force=True)

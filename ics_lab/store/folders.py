@@ -163,6 +163,29 @@ def snapshot_name(problem: int, problems: int) -> str:
     return f"{problem:0{len(str(problems))}d}"
 
 
+def _session_found(out: Path) -> str:
+    """What a folder's teaching session says of itself, for the refusal to overwrite it: how
+    long it was and how it ended (a hang-up, a quit), or that it was cut off unsaved."""
+    from ics_lab.errors import IcsLabError
+    from ics_lab.store.teaching_log import read_session
+
+    if (out / SESSION_FILE).is_file():
+        try:
+            session = read_session(out / SESSION_FILE)
+        except IcsLabError:
+            return f": a teaching session ({SESSION_FILE}) that does not read as one"
+        taught = sum(1 for step in session.steps if step.get("mode") == "teaching")
+        ended = (session.end or {}).get("reason", "not recorded")
+        return f": a teaching session of {len(session.steps)} steps, {taught} taught, saved; it ended: {ended}"
+    if (out / SESSION_PARTIAL).is_file():
+        try:  # a step's line is the one with a mode (the header and the events have none)
+            steps = sum(1 for line in (out / SESSION_PARTIAL).read_bytes().splitlines() if b'"mode":' in line)
+        except OSError:
+            steps = 0
+        return f": a teaching session cut off before it was saved ({steps} steps written; the process was killed)"
+    return ""
+
+
 def claim_run_folder(out: Path, overwrite: bool) -> None:
     """Make sure ``out`` can take a run's files without losing anything; creates the folder.
 
@@ -182,8 +205,8 @@ def claim_run_folder(out: Path, overwrite: bool) -> None:
                               "folder, or remove those files")
         if not overwrite:
             held = [m for m in MARKERS if (out / m).exists()] or present
-            raise ConfigError(f"--out {out}: already holds results ({held[0]}); pass another folder, "
-                              "or --force to replace them")
+            raise ConfigError(f"--out {out}: already holds results ({held[0]}){_session_found(out)}; pass another "
+                              "folder, or --force to replace them")
         clear_run_folder(out)  # replaced: the old run's files go now, so no mix of two runs is left
         out.mkdir(parents=True, exist_ok=True)
     try:
