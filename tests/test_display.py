@@ -391,3 +391,83 @@ def test_rerun_verifies_the_recordings(tmp_path):
     proc = subprocess.run([rerun_binary(), "rrd", "verify", *files], env=env, capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 0 and "4 files verified without error" in proc.stdout + proc.stderr, proc.stderr
+
+
+def _small_file_system(folder: Path, size: str = "1m") -> bool:
+    """Mount a tmpfs of ``size`` on ``folder`` where this process may (root, with mount); False where not."""
+    folder.mkdir()
+    try:
+        made = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)],
+                              capture_output=True, timeout=10).returncode == 0
+    except (OSError, subprocess.SubprocessError):
+        return False
+    return made
+
+
+def test_a_recording_on_a_full_file_system_ends_the_run_with_an_error_naming_it(tmp_path):
+    """A full disk under a recording (a real 1 MB file system) ends the run soon after, with
+    an error naming the recording and the free space, exit status 2, no traceback and no half
+    recording left: a run of 3000 problems (some 15 minutes) that went on to its end would
+    overrun the two minutes it is given."""
+    small = tmp_path / "small"
+    if not _small_file_system(small):
+        pytest.skip("no tmpfs can be mounted here (not root, or no mount): the injected failure below stands in")
+    try:
+        proc = subprocess.run([sys.executable, "-m", "ics_lab.cli", "run", "wall_follow", "--teacher", "wall_follower",
+                               "--problems", "3000", "--record", "--out", str(small / "D")],  # 15 min if it went on
+                              capture_output=True, text=True, timeout=120, env={**os.environ, "RERUN_ANALYTICS": "0"})
+        left = sorted(p.name for p in small.rglob("*"))
+    finally:
+        subprocess.run(["umount", str(small)], capture_output=True, timeout=10)
+    said = proc.stderr
+    assert proc.returncode == 2 and "Traceback" not in said, said[-2000:]
+    assert f"--record {small / 'D' / 'run.rrd'}: writing the recording failed (no space left on device" in said, said
+    assert "MB free on its file system" in said and "is removed" in said, said[-2000:]
+    assert "run.rrd" not in left and ".run.rrd.tmp" not in left, left
+
+
+def test_a_recording_whose_writes_fail_ends_the_run_with_an_error_naming_it(tmp_path, monkeypatch):
+    """The same by injection, wherever the suite runs: the sink's flush fails as rerun's does
+    when its file-writer thread has died."""
+    rr = rerun_recorder.import_rerun()
+
+    def failing(self, *args, **kwargs):
+        raise RuntimeError("File-writer thread shut down prematurely")
+
+    monkeypatch.setattr(rr.RecordingStream, "flush", failing)
+    monkeypatch.setattr(rerun_recorder, "SINK_CHECK_SECONDS", 0.0)  # asked at once
+    with pytest.raises(rerun_recorder.IcsLabError, match=r"--record .*run\.rrd: writing the recording failed \(the "
+                       r"writer stopped: File-writer thread shut down prematurely; [0-9.]+ MB free\)"):
+        run(RunSpec("wall_follow", "wall_follower", problems=300), tmp_path / "D", record=True)
+    assert not (tmp_path / "D" / "run.rrd").exists() and not (tmp_path / "D" / ".run.rrd.tmp").exists()
+
+
+def test_a_run_whose_files_cannot_be_written_names_the_file_and_leaves_no_half_run(tmp_path, monkeypatch):
+    """A full disk when a run saves its files: an error naming the file and the free space, and
+    none of the run's files left (no results without run.json). On a real small file system
+    where one can be mounted, and by injection everywhere."""
+    import ics_lab.runs.run as run_module
+    from ics_lab.errors import IcsLabError
+
+    small = tmp_path / "small"
+    if _small_file_system(small, "40k"):  # less than a 300-problem run's files
+        try:
+            proc = subprocess.run([sys.executable, "-m", "ics_lab.cli", "run", "woods2", "--problems", "300", "--out",
+                                   str(small / "W")], capture_output=True, text=True, timeout=120)
+            left = sorted(p.name for p in small.rglob("*") if p.is_file())
+        finally:
+            subprocess.run(["umount", str(small)], capture_output=True, timeout=10)
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr[-2000:]
+        assert re.search(r"ics-lab: error: \S+/W/results\.parquet: cannot write it \(.*No space left on device\); "
+                         r"[0-9.]+ MB free on its file system; the run's results are not saved", proc.stderr), proc.stderr
+        assert left == [], left
+
+    def full(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(run_module.XCS, "save", full)  # the results table is written, then a population fails
+    with pytest.raises(IcsLabError, match=r"population\.npz: cannot write it \(No space left on device\); [0-9.]+ MB "
+                       r"free on its file system; the run's results are not saved"):
+        run(RunSpec("woods2", problems=3), tmp_path / "w")
+    w = tmp_path / "w"  # a folder the run made goes with its files; one that was there is left empty
+    assert not w.exists() or sorted(p.name for p in w.iterdir()) == [], list(w.iterdir())

@@ -40,9 +40,10 @@ def main(argv: list[str] | None = None) -> int:
     except IcsLabError as exc:
         print(f"ics-lab: error: {exc}", file=sys.stderr)
         return 2
-    except OSError as exc:  # a disk full or a folder that vanished mid-run
-        print(f"ics-lab: error: {exc.filename or ''}: {exc.strerror or exc}; check the path and free space",
-              file=sys.stderr)
+    except OSError as exc:  # a disk full or a folder that vanished mid-run, where no writer named its file
+        what = f"{exc.filename}: " if exc.filename else "a file could not be read or written: "
+        print(f"ics-lab: error: {what}{exc.strerror or exc}; check the path, its permissions and its file system's "
+              "free space", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("ics-lab: interrupted; every file already written is complete (each is written atomically), "

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 import re
+import shutil
 import socket
 import sys
 import time
@@ -56,6 +57,11 @@ PATH_STEPS = 400  # the trail: the positions of the last steps, shown by the "pa
 FLUSH_STEPS = 2000  # steps buffered before they are sent
 FLUSH_IMAGE_BYTES = 32 << 20  # or camera frames buffered
 LIVE_SECONDS = 0.1  # streaming live: what is buffered is sent at least this often
+# Writing a file, the sink is asked this often whether its writes went through (it writes in a
+# thread of its own and says nothing of a full disk until asked): a failed write ends the run
+# within seconds, not at its end.
+SINK_CHECK_SECONDS = 2.0
+LOW_SPACE = 1 << 16  # streaming live too: a file system with less free space than this is full
 # --live WHERE: serve (a free port), serve:PORT, or the URL of a viewer listening on this machine
 LIVE_SERVE = re.compile(r"serve(?::(.*))?")
 LIVE_URL = re.compile(r"rerun\+http://(?:127\.0\.0\.1|localhost):([^/]*)/proxy")
@@ -207,7 +213,7 @@ class RerunRecorder(Recorder):
         self._images: list[tuple] = []
         self._image_bytes = 0
         self._last_step = 0
-        self._last_send = time.perf_counter()
+        self._last_send = self._last_check = time.perf_counter()
         self._ray_reach = None
         self._task_name = ""
         self._names: list[str] = []  # the robots' names: their entity paths
@@ -339,7 +345,8 @@ class RerunRecorder(Recorder):
         frames fill FLUSH_IMAGE_BYTES, and when streaming live every LIVE_SECONDS."""
         if self._full or self._image_bytes >= FLUSH_IMAGE_BYTES:
             return True
-        return self.live and time.perf_counter() - self._last_send >= LIVE_SECONDS
+        since = time.perf_counter() - self._last_send
+        return (self.live and since >= LIVE_SECONDS) or (self.path is not None and since >= SINK_CHECK_SECONDS)
 
     def _flush(self) -> None:
         self._last_send = time.perf_counter()
@@ -357,6 +364,46 @@ class RerunRecorder(Recorder):
         if self._images:
             self._send_images(self._images)
             self._images, self._image_bytes = [], 0
+        if self.path is not None and self._last_send - self._last_check >= SINK_CHECK_SECONDS:
+            self._last_check = self._last_send
+            self._check_file()
+
+    def _free_bytes(self) -> int | None:
+        try:
+            return shutil.disk_usage(self.path.parent).free
+        except OSError:
+            return None
+
+    def _check_file(self) -> None:
+        """Whether the file sink's writes went through: alone, it is flushed (a failed write
+        makes the flush fail); beside a live stream, whose failure would look the same, the
+        file system's free space is read instead."""
+        if self.live:
+            free = self._free_bytes()
+            if free is not None and free < LOW_SPACE:
+                raise self._write_failed("no space left on device")
+            return
+        try:
+            self.rec.flush()
+        except RuntimeError as exc:
+            raise self._write_failed(str(exc)) from None
+
+    def _write_failed(self, why: str) -> IcsLabError:
+        """The error of a recording that could not be written; its partial file is removed (it
+        is no recording), which also gives back the space it took."""
+        free = self._free_bytes()
+        try:
+            held = self.tmp_path.stat().st_size
+            self.tmp_path.unlink()
+        except OSError:
+            held = None
+        if free is not None and free < LOW_SPACE:
+            why = f"no space left on device: {free / 1e6:.2f} MB free on its file system"
+        else:
+            why = f"the writer stopped: {why}; {free / 1e6:.1f} MB free" if free is not None else why
+        kept = "" if held is None else f"; the partial recording ({held / 1e6:.1f} MB) is removed"
+        return IcsLabError(f"--record {self.path}: writing the recording failed ({why}){kept}; free some space, or "
+                           "record into a folder on another disk (--out)")
 
     def _index(self, steps: np.ndarray, sim_times: np.ndarray, problems: np.ndarray) -> list:
         """The three timelines (given as numpy arrays: rerun converts those at once)."""
@@ -494,7 +541,10 @@ class RerunRecorder(Recorder):
             self.rec.flush()
         except RuntimeError as exc:  # the live viewer went away: the run and its file matter more
             if not self.live:
-                raise
+                raise self._write_failed(str(exc)) from None
+            free = self._free_bytes() if self.path is not None else None
+            if free is not None and free < LOW_SPACE:
+                raise self._write_failed(f"{exc}; no space left on device") from None
             print(f"ics-lab: warning: --live {self.live_url}: the stream was cut ({exc}); the run went on "
                   "without it", file=sys.stderr, flush=True)
         self.rec.disconnect()

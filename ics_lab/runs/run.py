@@ -17,6 +17,7 @@ import functools
 import hashlib
 import json
 import re
+import shutil
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -26,7 +27,7 @@ from collections.abc import Callable, Iterator, Sequence
 import numpy as np
 
 import ics_lab
-from ics_lab.errors import ConfigError, FileFormatError, IcsLabError, UnknownNameError, UsageError, did_you_mean
+from ics_lab.errors import ConfigError, IcsLabError, UnknownNameError, UsageError, did_you_mean
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL, Recorder, RunDescription
 from ics_lab.runs.driver import Driver, Pacer
 from ics_lab.mining.recycling import recycle
@@ -627,6 +628,25 @@ def _run(spec: RunSpec, task: Task, sessions: list[Session], teachers: list[str]
     return result
 
 
+@contextlib.contextmanager
+def _saving(path: Path, out: Path, written: list[Path]) -> Iterator[None]:
+    """A write of the run's files that fails (a full disk, a folder gone) is an error naming the
+    file and the free space; the files this save wrote go, so that no half a run is left (a run
+    folder without run.json is an unfinished run's, and readers say so)."""
+    try:
+        yield
+    except OSError as exc:
+        for file in written:
+            with contextlib.suppress(OSError):
+                file.unlink(missing_ok=True)
+        try:
+            free = f"; {shutil.disk_usage(out).free / 1e6:.2f} MB free on its file system"
+        except OSError:
+            free = ""
+        raise IcsLabError(f"{path}: cannot write it ({exc.strerror or exc}){free}; the run's results are not "
+                          "saved: free some space, or pass another --out") from None
+
+
 def save_run(result: RunResult, out: Path, task: Task, teachers: list[str], durable: bool = True) -> None:
     """Write the run's files; run.json goes last, so its presence means the run is complete.
     ``durable``: each file and the folder's entries reach the disk before run.json is
@@ -637,11 +657,16 @@ def save_run(result: RunResult, out: Path, task: Task, teachers: list[str], dura
     # this run's own when written: a replaced run's went when the folder was claimed)
     clear_run_folder(out, keep=("run.rrd", SESSION_FILE, *files, *([SNAPSHOTS] if result.spec.snapshots else [])))
     out.mkdir(parents=True, exist_ok=True)
-    write_table(result.columns, out / "results", durable=durable)
+    written: list[Path] = []
+    with _saving(out / "results.parquet", out, written):
+        written += [out / "results.parquet", out / "results.csv"]
+        write_table(result.columns, out / "results", durable=durable)
     for learner, name in zip(result.learners, files):
-        learner.save(out / name)
-        if durable:
-            sync_file(out / name)
+        with _saving(out / name, out, written):
+            written.append(out / name)
+            learner.save(out / name)
+            if durable:
+                sync_file(out / name)
     if durable:
         sync_folder(out)  # the populations' names, before run.json can say the run is finished
     options = {name: result.spec.task_options.get(name, spec.default) for name, spec in task.options.items()}
@@ -660,4 +685,5 @@ def save_run(result: RunResult, out: Path, task: Task, teachers: list[str], dura
     if result.pacer is not None:
         meta["realtime"] = {"factor": result.pacer.factor, "lag_mean_s": result.pacer.lag_sum / max(result.pacer.steps, 1),
                             "lag_max_s": result.pacer.lag_max, "late_steps": result.pacer.late_steps}
-    write_text_atomic(out / "run.json", json.dumps(meta, indent=2) + "\n", durable=durable)
+    with _saving(out / "run.json", out, written):
+        write_text_atomic(out / "run.json", json.dumps(meta, indent=2) + "\n", durable=durable)
