@@ -436,6 +436,7 @@ def test_a_recording_whose_writes_fail_ends_the_run_with_an_error_naming_it(tmp_
 
     monkeypatch.setattr(rr.RecordingStream, "flush", failing)
     monkeypatch.setattr(rerun_recorder, "SINK_CHECK_SECONDS", 0.0)  # asked at once
+    monkeypatch.setattr(rerun_recorder, "FLUSH_CHECK_SECONDS", 0.0)
     with pytest.raises(rerun_recorder.IcsLabError, match=r"--record .*run\.rrd: writing the recording failed \(the "
                        r"writer stopped: File-writer thread shut down prematurely; [0-9.]+ MB free\)"):
         run(RunSpec("wall_follow", "wall_follower", problems=300), tmp_path / "D", record=True)

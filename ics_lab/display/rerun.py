@@ -57,11 +57,15 @@ PATH_STEPS = 400  # the trail: the positions of the last steps, shown by the "pa
 FLUSH_STEPS = 2000  # steps buffered before they are sent
 FLUSH_IMAGE_BYTES = 32 << 20  # or camera frames buffered
 LIVE_SECONDS = 0.1  # streaming live: what is buffered is sent at least this often
-# Writing a file, the sink is asked this often whether its writes went through (it writes in a
-# thread of its own and says nothing of a full disk until asked): a failed write ends the run
-# within seconds, not at its end.
+# Writing a file: its sink writes in a thread of its own and says nothing of a failed write
+# until it is flushed, so a full disk would end the run only at its end. Every SINK_CHECK_SECONDS
+# the file system's free space is read (a full one has less than LOW_SPACE), and every
+# FLUSH_CHECK_SECONDS (without a live stream, whose failure would look the same) the sink is
+# flushed, which fails if a write did: a failed write ends the run within seconds. A flush
+# waits for the writes, so it is not asked for more often.
 SINK_CHECK_SECONDS = 2.0
-LOW_SPACE = 1 << 16  # streaming live too: a file system with less free space than this is full
+FLUSH_CHECK_SECONDS = 8.0
+LOW_SPACE = 1 << 16
 # --live WHERE: serve (a free port), serve:PORT, or the URL of a viewer listening on this machine
 LIVE_SERVE = re.compile(r"serve(?::(.*))?")
 LIVE_URL = re.compile(r"rerun\+http://(?:127\.0\.0\.1|localhost):([^/]*)/proxy")
@@ -213,7 +217,7 @@ class RerunRecorder(Recorder):
         self._images: list[tuple] = []
         self._image_bytes = 0
         self._last_step = 0
-        self._last_send = self._last_check = time.perf_counter()
+        self._last_send = self._last_check = self._last_file_flush = time.perf_counter()
         self._ray_reach = None
         self._task_name = ""
         self._names: list[str] = []  # the robots' names: their entity paths
@@ -375,14 +379,13 @@ class RerunRecorder(Recorder):
             return None
 
     def _check_file(self) -> None:
-        """Whether the file sink's writes went through: alone, it is flushed (a failed write
-        makes the flush fail); beside a live stream, whose failure would look the same, the
-        file system's free space is read instead."""
-        if self.live:
-            free = self._free_bytes()
-            if free is not None and free < LOW_SPACE:
-                raise self._write_failed("no space left on device")
+        """Whether the file sink's writes went through (the comment on SINK_CHECK_SECONDS)."""
+        free = self._free_bytes()
+        if free is not None and free < LOW_SPACE:
+            raise self._write_failed("no space left on device")
+        if self.live or self._last_send - self._last_file_flush < FLUSH_CHECK_SECONDS:
             return
+        self._last_file_flush = self._last_send
         try:
             self.rec.flush()
         except RuntimeError as exc:
