@@ -761,3 +761,25 @@ def test_the_last_taught_rule_keeps_its_action_in_view_when_the_line_is_short():
     assert len(short) <= 40 and short.endswith("… -> veer_left") and short.startswith("ir_0<0.09, ir_1<0.09")
     assert _rule_text(bits, 1, names, ("forward", "veer_left"), limit=len(full)) == full  # it fits: left whole
     assert _rule_text(np.zeros(12, dtype=np.uint8), 0, names, ("forward", "veer_left"), limit=40) == "no bit set -> forward"
+
+
+def test_a_teaching_session_on_a_full_disk_names_its_file(tmp_path, monkeypatch):
+    """A session file that can no longer be written (a full disk) stops the session with an
+    error naming the file and the free space; the steps written before stay in it."""
+    from ics_lab.store import teaching_log
+
+    real = teaching_log.TeachingLog.step
+
+    def step_then_full(self, *args, **kwargs):
+        if self.steps >= 5:
+            raise self._failed(OSError(28, "No space left on device"))
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(teaching_log.TeachingLog, "step", step_then_full)
+    with pytest.raises(IcsLabError, match=r"\.teaching\.jsonl\.partial: cannot write the teaching session \(No space "
+                       r"left on device\); [0-9.]+ MB free on its file system; the steps written before are in that"):
+        teach_with(tmp_path, FakeTerminal(zigzag), episodes=2)
+    # the disk here is not full: the session is closed with the error as its end, its steps kept
+    # (on a full disk that fails too, and the partial file keeps them)
+    session = read_session(tmp_path / "session" / "teaching.jsonl")
+    assert len(session.steps) == 5 and session.end["reason"].startswith("error: IcsLabError: ")

@@ -533,9 +533,11 @@ def save_snapshot(out: Path, problem: int, problems: int, task: Task, sessions: 
     """Each robot's population as it is after ``problem``, into ``out``/snapshots/K/ under the
     run's population names (a folder that ``ics-lab evaluate --policy`` reads as a population)."""
     folder = out / SNAPSHOTS / snapshot_name(problem, problems)
-    folder.mkdir(parents=True, exist_ok=True)
+    with _saving(folder, out, []):  # a failed run's snapshots are cleared where it fails
+        folder.mkdir(parents=True, exist_ok=True)
     for session, name in zip(sessions, population_files([r.name for r in task.robots])):
-        session.xcs.save(folder / name)
+        with _saving(folder / name, out, []):
+            session.xcs.save(folder / name)
 
 
 def make_recorder(out: Path | None, record: bool, live: str | None, image_interval: int) -> Recorder:

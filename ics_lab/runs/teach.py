@@ -38,7 +38,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from ics_lab.errors import ConfigError, SetupError
+from ics_lab.errors import ConfigError, IcsLabError, SetupError
 from ics_lab.runs.driver import Driver, Pacer
 from ics_lab.store.folders import claim_run_folder
 from ics_lab.runs.run import RunResult, RunSpec, append_rows, build, robot_names, save_run, table_columns
@@ -414,7 +414,8 @@ def _session(spec: RunSpec, task: Any, sessions: list, teacher_texts: list[str],
                                            "teach", stats, False)[0]
         status.say(f"session ended ({reason}): {log.steps} steps, {log.taught} taught")
     except BaseException as exc:
-        log.close(f"error: {type(exc).__name__}: {exc}")
+        with contextlib.suppress(IcsLabError):  # a session file that cannot be written: the error says so
+            log.close(f"error: {type(exc).__name__}: {exc}")
         if recorder is not None:
             recorder.fail(f"teaching stopped: {type(exc).__name__}: {exc}")
         raise

@@ -34,6 +34,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 from dataclasses import dataclass, field
 from datetime import datetime, UTC
 from pathlib import Path
@@ -41,7 +42,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from ics_lab.errors import FileFormatError
+from ics_lab.errors import FileFormatError, IcsLabError
 
 FORMAT = "ics-lab teaching session"
 VERSION = 1
@@ -81,7 +82,19 @@ class TeachingLog:
         self._fh.flush()
 
     def _write(self, obj: dict[str, Any]) -> None:
-        self._fh.write(json.dumps(obj, separators=(",", ":"), allow_nan=False) + "\n")
+        try:
+            self._fh.write(json.dumps(obj, separators=(",", ":"), allow_nan=False) + "\n")
+        except OSError as exc:
+            raise self._failed(exc) from None
+
+    def _failed(self, exc: OSError) -> IcsLabError:
+        """A write of the session that failed (a full disk): an error naming the file and the free space."""
+        try:
+            free = f"; {shutil.disk_usage(self.partial.parent).free / 1e6:.2f} MB free on its file system"
+        except OSError:
+            free = ""
+        return IcsLabError(f"{self.partial}: cannot write the teaching session ({exc.strerror or exc}){free}; the "
+                           "steps written before are in that file: free some space, and teach into another --out")
 
     def step(self, time: float, problem: int, step: int, sim_time: float, mode: str, learning: bool,
              observation: dict[str, Any], action: int, action_name: str, chosen_by: str, alarm: str | None) -> None:
@@ -98,18 +111,24 @@ class TeachingLog:
 
     def flush(self) -> None:
         if self._fh is not None:
-            self._fh.flush()
+            try:
+                self._fh.flush()
+            except OSError as exc:
+                raise self._failed(exc) from None
 
     def close(self, reason: str) -> Path:
         """End the session (``reason``: quit, episodes done, an error) and move it to its name."""
         if self._fh is None:
             return self.path
         self._write({"end": {"ended": now_text(), "reason": reason, "steps": self.steps, "taught": self.taught}})
-        self._fh.flush()
-        os.fsync(self._fh.fileno())
-        self._fh.close()
-        self._fh = None
-        os.replace(self.partial, self.path)
+        try:
+            self._fh.flush()
+            os.fsync(self._fh.fileno())
+            self._fh.close()
+            self._fh = None
+            os.replace(self.partial, self.path)
+        except OSError as exc:
+            raise self._failed(exc) from None
         return self.path
 
 
