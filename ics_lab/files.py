@@ -17,6 +17,7 @@ import fcntl
 import json
 import os
 import secrets
+import shutil
 import socket
 import sys
 import time
@@ -86,6 +87,15 @@ def not_a_folder(path: Path, option: str) -> ConfigError | None:
     if path.exists() and not path.is_dir():
         return ConfigError(f"{option} {path}: exists and is not a folder; pass a folder path")
     return None
+
+
+def free_space(folder: Path) -> str:
+    """"; X MB free on its file system" for an error about a write into ``folder`` that failed
+    ("" where even that cannot be read)."""
+    try:
+        return f"; {shutil.disk_usage(folder).free / 1e6:.2f} MB free on its file system"
+    except OSError:
+        return ""
 
 
 def cannot_write(path: Path, option: str, exc: OSError) -> ConfigError:

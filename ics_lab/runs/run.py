@@ -17,7 +17,6 @@ import functools
 import hashlib
 import json
 import re
-import shutil
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -35,7 +34,7 @@ from ics_lab.store.populations import load_rules, population_entries, population
 from ics_lab.store.results import write_table
 from ics_lab.store.folders import SESSION_FILE, SNAPSHOTS, claim_run_folder, clear_run_folder, clear_snapshots, \
     snapshot_name
-from ics_lab.files import FolderLock, sync_file, sync_folder, write_text_atomic
+from ics_lab.files import FolderLock, free_space, sync_file, sync_folder, write_text_atomic
 from ics_lab.provenance import provenance
 from ics_lab.ics.covering import COVERINGS
 from ics_lab.ics.rgc import CONDITIONS, RuleGeneration
@@ -641,11 +640,7 @@ def _saving(path: Path, out: Path, written: list[Path]) -> Iterator[None]:
         for file in written:
             with contextlib.suppress(OSError):
                 file.unlink(missing_ok=True)
-        try:
-            free = f"; {shutil.disk_usage(out).free / 1e6:.2f} MB free on its file system"
-        except OSError:
-            free = ""
-        raise IcsLabError(f"{path}: cannot write it ({exc.strerror or exc}){free}; the run's results are not "
+        raise IcsLabError(f"{path}: cannot write it ({exc.strerror or exc}){free_space(out)}; the run's results are not "
                           "saved: free some space, or pass another --out") from None
 
 

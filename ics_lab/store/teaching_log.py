@@ -34,7 +34,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import shutil
 from dataclasses import dataclass, field
 from datetime import datetime, UTC
 from pathlib import Path
@@ -43,6 +42,7 @@ from typing import IO, Any
 import numpy as np
 
 from ics_lab.errors import FileFormatError, IcsLabError
+from ics_lab.files import free_space
 
 FORMAT = "ics-lab teaching session"
 VERSION = 1
@@ -89,10 +89,7 @@ class TeachingLog:
 
     def _failed(self, exc: OSError) -> IcsLabError:
         """A write of the session that failed (a full disk): an error naming the file and the free space."""
-        try:
-            free = f"; {shutil.disk_usage(self.partial.parent).free / 1e6:.2f} MB free on its file system"
-        except OSError:
-            free = ""
+        free = free_space(self.partial.parent)
         return IcsLabError(f"{self.partial}: cannot write the teaching session ({exc.strerror or exc}){free}; the "
                            "steps written before are in that file: free some space, and teach into another --out")
 
