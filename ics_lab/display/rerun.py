@@ -353,6 +353,8 @@ class RerunRecorder(Recorder):
         return (self.live and since >= LIVE_SECONDS) or (self.path is not None and since >= SINK_CHECK_SECONDS)
 
     def _flush(self) -> None:
+        if self.path is not None:  # a full file system before anything more is sent: once rerun's
+            self._check_space()   # writer has failed, a send may wait for it for ever
         self._last_send = time.perf_counter()
         self._full = False
         for robot, columns in self._columns.items():
@@ -378,11 +380,13 @@ class RerunRecorder(Recorder):
         except OSError:
             return None
 
-    def _check_file(self) -> None:
-        """Whether the file sink's writes went through (the comment on SINK_CHECK_SECONDS)."""
+    def _check_space(self) -> None:
         free = self._free_bytes()
         if free is not None and free < LOW_SPACE:
             raise self._write_failed("no space left on device")
+
+    def _check_file(self) -> None:
+        """Whether the file sink's writes went through (the comment on SINK_CHECK_SECONDS)."""
         if self.live or self._last_send - self._last_file_flush < FLUSH_CHECK_SECONDS:
             return
         self._last_file_flush = self._last_send
