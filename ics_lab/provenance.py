@@ -23,6 +23,8 @@ import hashlib
 import importlib.util
 import inspect
 import platform
+import socket
+import sys
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -99,6 +101,18 @@ def provenance(*objects: object) -> dict[str, Any]:
             libraries[name] = None
     return {"ics_lab_version": ics_lab.__version__, "code": code_fingerprint(*objects),
             "python": platform.python_version(), **libraries}
+
+
+def computed_on() -> dict[str, Any]:
+    """Where a run is computed (run.json's "computed_on"): the host's name and, in a Ray task,
+    the id and address of the Ray node, so a sweep on a cluster says which node ran each run
+    (two nodes on one machine have one host name but two node ids)."""
+    where: dict[str, Any] = {"host": socket.gethostname()}
+    ray = sys.modules.get("ray")  # only a process that runs Ray has it imported
+    if ray is not None and ray.is_initialized():
+        where["ray_node"] = ray.get_runtime_context().get_node_id()
+        where["address"] = ray.util.get_node_ip_address()
+    return where
 
 
 def difference(held: dict[str, Any] | None, here: dict[str, Any]) -> str:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
+import shutil
 import signal
 import subprocess
 import sys
@@ -367,6 +369,78 @@ def test_same_results_with_the_ray_backend(small_sweep, tmp_path):
     assert runs == sorted(p.name for p in (out / "runs").iterdir())
     assert (tmp_path / "ray" / "runs" / runs[0] / "population.npz").read_bytes() == \
         (out / "runs" / runs[0] / "population.npz").read_bytes()
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _running(pid: int) -> bool:
+    """The process exists and has not ended (a zombie has: only its parent's wait is missing)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _kill_session(leader: int) -> None:
+    """Every process of the session ``leader`` started (Ray's daemons keep the session of the
+    ``ray start`` that launched them): ``ray stop`` would end every Ray on the machine, a
+    parallel test's too."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[3]) == leader:  # the session id, after state, ppid and pgrp
+                pids.append(int(entry.name))
+    for pid in pids:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(_running(pid) for pid in pids):
+        time.sleep(0.1)
+
+
+@pytest.mark.slow  # a Ray cluster of two nodes starts
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="finds the cluster's processes in /proc")
+def test_a_sweep_on_a_ray_cluster_of_two_nodes(small_sweep, tmp_path):
+    """`ray start --head` and `ray start --address` on this machine, each node with one CPU: the
+    sweep at --ray-address gives the local backend's table, and every run.json names its node."""
+    import tempfile
+
+    ray = str(Path(sys.executable).with_name("ray"))
+    port = _free_port()
+    temp = tempfile.mkdtemp(prefix="ray")  # short: Ray's socket paths must fit in 107 bytes
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "PYTHONPATH": str(ROOT)}
+    head = [ray, "start", "--head", f"--port={port}", "--num-cpus=1", "--include-dashboard=false", f"--temp-dir={temp}"]
+    second = [ray, "start", f"--address=127.0.0.1:{port}", "--num-cpus=1"]
+    # both nodes in one new session, whose id is the shell's pid: their daemons keep it
+    starter = subprocess.Popen(["sh", "-c", f"{shlex.join(head)} && {shlex.join(second)}"], env=env,
+                               start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    out = tmp_path / "cluster"
+    try:
+        log, _ = starter.communicate(timeout=180)
+        assert starter.returncode == 0, log
+        done = _cli("compare", "woods2", "--teachers", "none,oracle", "--seeds", "2", "--problems", "30",
+                    "--backend", "ray", "--ray-address", f"127.0.0.1:{port}", "--out", str(out), "--quiet",
+                    timeout=300)
+        assert done.returncode == 0, done.stdout + done.stderr
+    finally:
+        _kill_session(starter.pid)
+        shutil.rmtree(temp, ignore_errors=True)
+    local, _ = small_sweep
+    assert _same_table(out / "results.parquet", local / "results.parquet")
+    nodes = {json.loads((run / "run.json").read_text())["computed_on"]["ray_node"] for run in (out / "runs").iterdir()}
+    assert len(nodes) == 2  # two runs at once on two one-CPU nodes: each node ran some
 
 
 @pytest.mark.slow  # three sweeps of six runs, one killed

@@ -35,7 +35,7 @@ from ics_lab.store.results import write_table
 from ics_lab.store.folders import SESSION_FILE, SNAPSHOTS, claim_run_folder, clear_run_folder, clear_snapshots, \
     snapshot_name
 from ics_lab.files import FolderLock, free_space, sync_file, sync_folder, write_text_atomic
-from ics_lab.provenance import provenance
+from ics_lab.provenance import computed_on, provenance
 from ics_lab.ics.covering import COVERINGS
 from ics_lab.ics.rgc import CONDITIONS, RuleGeneration
 from ics_lab.ics.session import Session
@@ -670,6 +670,7 @@ def save_run(result: RunResult, out: Path, task: Task, teachers: list[str], dura
     meta = {
         "ics_lab_version": ics_lab.__version__,
         "computed_with": computed_with(result.spec),
+        "computed_on": computed_on(),
         "spec": result.spec.to_dict(),
         "task_options": options,  # every option of the task, defaults included
         "run_id": result.spec.run_id,
