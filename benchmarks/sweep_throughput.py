@@ -1,4 +1,4 @@
-"""Sweep throughput: the same sweep on 1 worker and on 2 (target: a speed-up of at least 1.8x on 2 cores).
+"""Sweep throughput: the same sweep on 1 worker and on 2 (target: a speed-up of at least 1.9x on 2 cores).
 
 Each sweep runs in a fresh folder (nothing to resume). One worker runs the runs in
 this process; more workers are spawned processes, whose start-up is part of the time.
@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     for workers, seconds in times.items():
         print(f"{workers} worker{'s' if workers > 1 else ''}: {runs} runs of {args.task} ({args.problems} problem "
               f"pairs) in {seconds:.1f} s, {runs / seconds:.2f} runs/s")
-    print(f"speed-up {times[1] / times[args.workers]:.2f}x with {args.workers} workers (target >= 1.8x on 2 cores)")
+    print(f"speed-up {times[1] / times[args.workers]:.2f}x with {args.workers} workers (target >= 1.9x on 2 cores)")
     return 0
 
 

@@ -58,7 +58,7 @@ def test_woods2_recording_has_every_entity_per_step(woods2_recording):
     for mode in ("explore", "exploit"):
         for name in PER_PROBLEM:  # one point per problem where the figure is defined (not NaN)
             defined = [v for v, m in zip(result.columns[name], result.columns["mode"]) if m == mode and v == v]
-            assert rec.rows[f"/plots/{mode}/robot0/{name}"] == len(defined) > 0, (mode, name)
+            assert len(rec.values(f"/plots/{mode}/robot0/{name}", "Scalars:scalars")) == len(defined) > 0, (mode, name)
     exploit_steps = [s for s, m in zip(result.columns["steps"], result.columns["mode"]) if m == "exploit"]
     assert [v[0] for v in rec.values("/plots/exploit/robot0/steps", "Scalars:scalars", order_by="problem")] == exploit_steps
     assert [v[0] for v in rec.values("/plots/explore/robot0/teachings", "Scalars:scalars", order_by="problem")] == \

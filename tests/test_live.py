@@ -198,7 +198,7 @@ def test_a_stream_to_a_url_holds_both_robots_every_step(streamed):
         assert rec.rows["/robot0/camera"] == rec.rows["/robot1/camera"] == STEPS // 20 == 3
         assert rec.values("/robot1/camera", "Image:format")[0][0]["width"] == 64
         for mode in ("explore", "exploit"):
-            assert rec.rows[f"/plots/{mode}/robot1/steps"] == 1
+            assert len(rec.values(f"/plots/{mode}/robot1/steps", "Scalars:scalars")) == 1
     assert not (streamed.tmp / "a" / "run.rrd").exists()  # --live alone writes no file
 
 

@@ -6,8 +6,20 @@ import argparse
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from ics_lab.display.viewer import view
+    from ics_lab.display.viewer import view, view_web
 
+    if args.web:
+        if args.bind != "127.0.0.1":
+            from ics_lab.errors import ConfigError
+
+            raise ConfigError("--bind with --web: the web viewer serves on 127.0.0.1 only; reach it from another "
+                              "machine through the ssh tunnel it prints")
+        view_web(args.run, port=args.port, dry_run=args.print_command)
+        return 0
+    if args.port is not None:
+        from ics_lab.errors import ConfigError
+
+        raise ConfigError("--port needs --web (the port of the web viewer's page)")
     view(args.run, dry_run=args.print_command, bind=args.bind)
     return 0
 
@@ -16,8 +28,14 @@ def add_view(sub: argparse._SubParsersAction) -> None:
     """ics-lab view"""
     vw = sub.add_parser("view", help="open a run's recording in the rerun viewer",
                         description="Open RUN/run.rrd (or an .rrd file) in the rerun viewer that ships with "
-                        "rerun-sdk, with rerun's analytics turned off.")
+                        "rerun-sdk, with rerun's analytics turned off: in a window, or with --web in a browser, "
+                        "served from this machine (a headless server: open it from a laptop through ssh).")
     vw.add_argument("run", metavar="RUN", help="a run folder written with --record, or an .rrd file")
+    vw.add_argument("--web", action="store_true",
+                    help="serve rerun's web viewer on 127.0.0.1 instead of opening a window (no display needed): "
+                    "prints its URL and the ssh tunnel to reach it from a laptop; runs until Ctrl-C")
+    vw.add_argument("--port", type=int, metavar="P",
+                    help="with --web: the page's port (the recording's is P+1; default 9090 and 9091, or free ones)")
     vw.add_argument("--print-command", action="store_true", help="print the viewer command instead of running it")
     vw.add_argument("--bind", default="127.0.0.1", metavar="ADDR",
                     help="IP address the viewer's gRPC server listens on (default 127.0.0.1: only this machine "

@@ -15,12 +15,21 @@ robot's name ``{robot}`` (``task.robots[i].name``: ``robot0``, ``robot1``, ...):
   its colour (``layout()["things"]``) and name static
 - ``{robot}/camera`` (image, every ``image_interval`` steps), ``{robot}/bits``
   (the condition bits; their names once, static, at ``{robot}/bit_names``)
+- ``{robot}/now`` (a Markdown document per step, for a person: the step, the action and who
+  chose it, the bits that are 1 by name, and the match set as a table of rules, their
+  conditions in bit names, the action set first)
 - ``{robot}/rules/match_set`` (one row per step, columns id, condition, action,
   prediction, error, fitness, numerosity, in_action_set), ``{robot}/rules/
   prediction_array``, ``{robot}/decision`` (action and who chose it),
   ``{robot}/events`` (teaching started/ended, budget left, taught rules,
   proximity alarms)
 - ``plots/reward/{robot}`` per step; ``plots/{explore,exploit}/{robot}/{figure}`` per problem
+  (on the ``step`` timeline at the problem's last step too, so the plots show them on the
+  timeline a viewer opens with)
+
+The blueprint (the viewer's layout) is sent when the run begins and, for a file, again when
+it ends without the views that got no data (a two-problem run has no exploit figures yet,
+Woods2 no camera): every view of a finished recording shows something.
 
 Every field of a step is of the state in which its action was chosen; the step's
 reward is the one that action earned. Timelines: ``step``, ``sim_time`` and ``problem``. Saving to a file never spawns a
@@ -160,6 +169,26 @@ def _one_of_each(ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return at[present], rank[offset]
 
 
+def _extent(layout: dict) -> tuple[float, float, float] | None:
+    """The centre (x, y) and size of the task's static geometry (None: it has none)."""
+    points = [(x, y) for x0, y0, x1, y1 in layout.get("segments") or () for x, y in ((x0, y0), (x1, y1))]
+    points += [(x + dx, y + dy) for x, y, r in layout.get("circles") or () for dx, dy in ((-r, -r), (r, r))]
+    points += [(x, y) for x, y, _ in layout.get("cells") or ()]
+    if not points:
+        return None
+    xs, ys = [p[0] for p in points], [p[1] for p in points]
+    return (min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2, max(max(xs) - min(xs), max(ys) - min(ys), 1e-3)
+
+
+def _groups(bit_names: list[str]) -> list[tuple[str, list[int]]]:
+    """The bits by group, in order: a bit's group is its name before the first ``<`` or ``.``
+    (``ir_left<0.02`` and ``ir_left<0.04``: ``ir_left``; ``ball.held``: ``ball``)."""
+    groups: dict[str, list[int]] = {}
+    for j, name in enumerate(bit_names):
+        groups.setdefault(re.split(r"[<.]", name, maxsplit=1)[0], []).append(j)
+    return list(groups.items())
+
+
 def _strings(texts: list[str], codes: np.ndarray) -> pa.Array:
     """An Arrow string column: row i is ``texts[codes[i]]``."""
     return pa.array(texts, type=pa.string()).take(pa.array(codes, type=pa.int32()))
@@ -222,6 +251,11 @@ class RerunRecorder(Recorder):
         self._task_name = ""
         self._names: list[str] = []  # the robots' names: their entity paths
         self._colours: list[tuple[int, int, int]] = []  # the robots' colours (their paths are sent in them)
+        self._task: Task | None = None
+        self._extent: tuple[float, float, float] | None = None  # the arena's centre and size
+        self._sent: set[str] = set()  # entities that got data (the final blueprint keeps their views)
+        self._styled: set[str] = set()  # figure series given their style
+        self._condition_names: dict[tuple[int, str], str] = {}  # (robot, condition's text): it in bit names
 
     def _live_sink(self, live: str):
         """A server sink on 127.0.0.1 or a sink to a viewer there (see ``live_address``)."""
@@ -241,8 +275,10 @@ class RerunRecorder(Recorder):
 
     def begin_run(self, task: Task, spec: RunDescription) -> None:
         rr, rec = self.rr, self.rec
-        rec.send_blueprint(self._blueprint(task))
+        self._task = task
         layout = task.layout() if hasattr(task, "layout") else {}
+        self._extent = _extent(layout)
+        rec.send_blueprint(self._blueprint(task))
         self._task_name = spec.task
         self._names = [robot.name for robot in task.robots]
         self._ray_reach = layout.get("ray_reach")  # rays are coloured by length / reach
@@ -279,12 +315,21 @@ class RerunRecorder(Recorder):
             rec.log(f"world/{robot.name}/body/heading", rr.Arrows3D(
                 origins=[(0.0, 0.0, radius / 2)], vectors=[(2 * radius, 0.0, 0.0)], colors=colour), static=True)
 
-    def _blueprint(self, task: Task) -> Any:
+    def _blueprint(self, task: Task, has_data: Any = None) -> Any:
+        """The layout; ``has_data(entity)``: whether an entity prefix got data (None: every view)."""
         rrb = self.rr.blueprint
         names = [robot.name for robot in task.robots]
+        keep = (lambda *entities: True) if has_data is None else \
+            (lambda *entities: any(has_data(entity) for entity in entities))
         steps_back = rrb.TimeRangeBoundary.cursor_relative(seq=-PATH_STEPS)
-        left = [rrb.Spatial3DView(origin="world", name="world", contents=["$origin/**", "- $origin/path/**"]),
-                rrb.Spatial3DView(origin="world", name=f"path (last {PATH_STEPS} steps)",
+        above = {}
+        if self._extent is not None:  # the arena from above, north up
+            x, y, size = self._extent
+            above = {"eye_controls": rrb.EyeControls3D(position=(x, y - 0.05 * size, 1.2 * size), look_target=(x, y, 0.0),
+                                                       eye_up=(0.0, 0.0, 1.0))}
+        left = [rrb.Spatial3DView(origin="world", name="world (from above)", contents=["$origin/**", "- $origin/path/**"],
+                                  **above),
+                rrb.Spatial3DView(origin="world", name=f"path (last {PATH_STEPS} steps)", **above,
                                   contents=["$origin/walls", "$origin/pillars", "$origin/grid", "$origin/path/**",
                                             "$origin/things/**",  # a ball's trail too
                                             *[f"$origin/{name}/**" for name in names]],
@@ -297,19 +342,41 @@ class RerunRecorder(Recorder):
         elif self.view == "world":
             left = left[:1]
         if getattr(task, "has_camera", False):
-            cameras = [rrb.Spatial2DView(origin=f"{name}/camera", name=f"{name} view") for name in names]
-            left.append(cameras[0] if len(cameras) == 1 else rrb.Tabs(*cameras, name="robot views"))
-        rules = [rrb.Vertical(
-            rrb.DataframeView(origin=f"{name}/rules/match_set", name=f"{name}: match set"),
-            rrb.TimeSeriesView(origin=f"{name}/rules/prediction_array", name=f"{name}: prediction array"),
-            rrb.TextLogView(origin=name, name=f"{name}: decisions and events"),
-            rrb.DataframeView(origin=f"{name}/bits", name=f"{name}: condition bits (names: {name}/bit_names)"),
-            name=name) for name in names]
-        plots = rrb.Vertical(rrb.TimeSeriesView(origin="plots/exploit", name="exploit problems"),
-                             rrb.TimeSeriesView(origin="plots/explore", name="explore problems"),
-                             rrb.TimeSeriesView(origin="plots/reward", name="reward per step"))
-        return rrb.Blueprint(rrb.Horizontal(rrb.Vertical(*left), rules[0] if len(rules) == 1 else rrb.Tabs(*rules),
-                                            plots), collapse_panels=False)
+            cameras = [rrb.Spatial2DView(origin=f"{name}/camera", name=f"{name} view") for name in names
+                       if keep(f"{name}/camera")]
+            if cameras:
+                left.append(cameras[0] if len(cameras) == 1 else rrb.Tabs(*cameras, name="robot views"))
+        rules = []
+        for name in names:
+            views = [(view, share) for view, share, entity in (
+                (rrb.TextDocumentView(origin=f"{name}/now", name=f"{name}: now (what it senses, its rules, who chose)"),
+                 3, f"{name}/now"),
+                (rrb.TimeSeriesView(origin=f"{name}/rules/prediction_array", name=f"{name}: prediction array"),
+                 1, f"{name}/rules/prediction_array"),
+                (rrb.TextLogView(origin=name, name=f"{name}: decisions and events"), 1, f"{name}/decision"),
+            ) if keep(entity)]
+            rules.append(rrb.Vertical(*[view for view, _ in views], row_shares=[share for _, share in views],
+                                      name=name))
+        main = (getattr(task, "summary_metrics", None) or ("steps",))[0]  # the task's main figure
+        plots = [view for view, entities in (
+            *((rrb.TimeSeriesView(origin=f"plots/{mode}", name=f"{mode} problems: {main}",
+                                  contents=[f"$origin/{name}/{main}" for name in names]),
+               [f"plots/{mode}/{name}/{main}" for name in names]) for mode in ("exploit", "explore")),
+            (rrb.TimeSeriesView(origin="plots/explore", name="rules (macroclassifiers)",
+                                contents=[f"$origin/{name}/macro_size" for name in names]),
+             [f"plots/explore/{name}/macro_size" for name in names]),
+            (rrb.TimeSeriesView(origin="plots/reward", name="reward per step"), ["plots/reward"])) if keep(*entities)]
+        columns = [rrb.Vertical(*left), rules[0] if len(rules) == 1 else rrb.Tabs(*rules)]
+        if plots:
+            columns.append(rrb.Vertical(*plots))
+        return rrb.Blueprint(rrb.Horizontal(*columns), collapse_panels=False)
+
+    def _send(self, entity: str, indexes: list, columns: Any) -> None:
+        self.rec.send_columns(entity, indexes=indexes, columns=columns)
+        self._sent.add(entity)
+
+    def _has_data(self, prefix: str) -> bool:
+        return any(entity == prefix or entity.startswith(prefix + "/") for entity in self._sent)
 
     # -- steps ------------------------------------------------------------------------
     # Each robot's steps are written into preallocated columns (StepColumns) and sent
@@ -420,23 +487,23 @@ class RerunRecorder(Recorder):
                 rr.TimeColumn("problem", sequence=np.asarray(problems))]
 
     def _send_steps(self, robot: int, c: StepColumns) -> None:
-        rr, rec = self.rr, self.rec
+        rr = self.rr
         n = c.n
         action = np.array(c.action, dtype=np.int64)
         index = self._index(np.array(c.step, dtype=np.int64), np.array(c.sim_time),
                             np.array(c.problem, dtype=np.int64))
         p = self._names[robot]
         reward = c.reward[:n] + [math.nan] * (n - len(c.reward))  # a run that failed mid-step
-        rec.send_columns(f"plots/reward/{p}", indexes=index,
+        self._send(f"plots/reward/{p}", indexes=index,
                          columns=rr.Scalars.columns(scalars=np.array(reward, dtype=float)))
         kinds: dict[tuple[str, str], int] = {}
         codes = [kinds.setdefault(decision, len(kinds)) for decision in c.decisions]
-        rec.send_columns(f"{p}/decision", indexes=index, columns=rr.TextLog.columns(
+        self._send(f"{p}/decision", indexes=index, columns=rr.TextLog.columns(
             text=_strings([f"{name} by {who}" for name, who in kinds], codes), level=_strings(["INFO"], [0] * n)))
         # AnyValues columns are handed over as Arrow arrays: from numpy, rerun would
         # convert them element by element.
         n_bits = c.bits.shape[1]
-        rec.send_columns(f"{p}/bits", indexes=index, columns=rr.AnyValues.columns(
+        self._send(f"{p}/bits", indexes=index, columns=rr.AnyValues.columns(
             bits=pa.array(c.bits[:n].ravel())).partition([n_bits] * n))
         rows = int(c.row_end[n - 1])
         lengths = np.diff(c.row_end[:n], prepend=0)
@@ -451,26 +518,29 @@ class RerunRecorder(Recorder):
                   "error": rules["error"].astype(np.float32), "fitness": rules["fitness"].astype(np.float32),
                   "numerosity": rules["numerosity"].astype(np.uint32),
                   "in_action_set": (actions == chosen).astype(np.uint8)}  # 1: in [A]
-        rec.send_columns(f"{p}/rules/match_set", indexes=index, columns=rr.AnyValues.columns(
+        self._send(f"{p}/rules/match_set", indexes=index, columns=rr.AnyValues.columns(
             **{name: values[name] if name == "condition" else pa.array(values[name]) for name in RULE_COLUMNS}
         ).partition(lengths.tolist()))
+        self._send(f"{p}/now", indexes=index, columns=rr.TextDocument.columns(
+            text=self._now_documents(robot, c, rules, inverse, one, conditions, lengths),
+            media_type=["text/markdown"] * n))
         k = c.pa.shape[1]
-        rec.send_columns(f"{p}/rules/prediction_array", indexes=index, columns=rr.Scalars.columns(
+        self._send(f"{p}/rules/prediction_array", indexes=index, columns=rr.Scalars.columns(
             scalars=np.nan_to_num(c.pa[:n], nan=0.0).ravel()).partition([k] * n))
         if c.pose is not None:
             poses = np.array(c.pose, dtype=float)
             half = poses[:, 2] / 2.0  # yaw about z as quaternions (x, y, z, w)
             zeros = np.zeros(n)
             translation = np.column_stack([poses[:, 0], poses[:, 1], zeros])
-            rec.send_columns(f"world/{p}", indexes=index, columns=rr.Transform3D.columns(
+            self._send(f"world/{p}", indexes=index, columns=rr.Transform3D.columns(
                 translation=translation, quaternion=np.column_stack([zeros, zeros, np.sin(half), np.cos(half)])))
             # the trail in the robot's colour, sent with each position (a static colour would add a row)
-            rec.send_columns(f"world/path/{p}", indexes=index, columns=rr.Points3D.columns(
+            self._send(f"world/path/{p}", indexes=index, columns=rr.Points3D.columns(
                 positions=translation, colors=np.tile(np.array(self._colours[robot], dtype=np.uint8), (n, 1))))
         if c.things is not None:  # robot 0's columns: the things at its steps, one row per step
             zeros = np.zeros(n)
             for j, name in enumerate(c.thing_names):
-                rec.send_columns(f"world/things/{name}", indexes=index, columns=rr.Points3D.columns(
+                self._send(f"world/things/{name}", indexes=index, columns=rr.Points3D.columns(
                     positions=np.column_stack([c.things[:n, j, 0], c.things[:n, j, 1], zeros]),
                     radii=c.things[:n, j, 2].astype(np.float32)))
         if c.ray_start is not None:
@@ -482,17 +552,77 @@ class RerunRecorder(Recorder):
             fraction = np.clip(ray_lengths / self._ray_reach, 0.0, 1.0)
             colours = np.column_stack([255 * (1 - fraction), 200 * fraction,
                                        np.full(len(fraction), 60)]).astype(np.uint8)
-            rec.send_columns(f"world/ir/{p}", indexes=index, columns=rr.Arrows3D.columns(
+            self._send(f"world/ir/{p}", indexes=index, columns=rr.Arrows3D.columns(
                 origins=starts, vectors=vectors, colors=colours).partition([per_step] * n))
             hit = fraction < 1.0
-            rec.send_columns(f"world/ir_hits/{p}", indexes=index, columns=rr.Points3D.columns(
+            self._send(f"world/ir_hits/{p}", indexes=index, columns=rr.Points3D.columns(
                 positions=ends[hit]).partition(hit.reshape(n, per_step).sum(axis=1).tolist()))
         if c.events:
             steps = np.array([step for step, _ in c.events])
             texts = [text for _, text in c.events]
-            rec.send_columns(f"{p}/events", indexes=[rr.TimeColumn("step", sequence=steps)],
+            self._send(f"{p}/events", indexes=[rr.TimeColumn("step", sequence=steps)],
                              columns=rr.TextLog.columns(text=texts, level=["WARN" if "alarm" in t else "INFO"
                                                                            for t in texts]))
+
+    def _now_documents(self, robot: int, c: StepColumns, rules: dict[str, np.ndarray], inverse: np.ndarray,
+                       one: np.ndarray, conditions: pa.Array, lengths: np.ndarray) -> list[str]:
+        """Each step's Markdown document for ``{robot}/now`` (see the module docstring)."""
+        task = self._task
+        bit_names = list(task.robots[robot].bit_names) if task is not None else []
+        action_names = list(task.robots[robot].action_names) if task is not None else []
+        texts = conditions.take(pa.array(one.astype(np.int64))).to_pylist() if len(one) else []
+        condition_of = [self._named_condition(robot, text, bit_names) for text in texts]  # one per distinct rule
+        actions = rules["action"].tolist()
+        prediction, error = rules["prediction"].tolist(), rules["error"].tolist()
+        fitness, numerosity = rules["fitness"].tolist(), rules["numerosity"].tolist()
+        which = inverse.tolist()
+        groups = [(group, members) for group, members in _groups(bit_names) if len(members) > 1]
+        legend = "bit groups, one digit per bit: " + "; ".join(
+            f"{group} = {' '.join(bit_names[j][len(group):] for j in members)}" for group, members in groups)
+        documents = []
+        start = 0
+        for i in range(c.n):
+            end = start + int(lengths[i])
+            action = c.action[i]
+            name, who = c.decisions[i]
+            ones = [bit_names[j] if j < len(bit_names) else str(j) for j in np.flatnonzero(c.bits[i]).tolist()]
+            lines = [f"**step {c.step[i]}**, problem {c.problem[i]}: **{name}**, chosen by **{who}**", "",
+                     "senses (the bits that are 1): " + (", ".join(f"`{b}`" for b in ones) if ones else "none"), "",
+                     f"match set: {end - start} rule{'' if end - start == 1 else 's'} (● the action set)", "",
+                     "| | action | condition | prediction | error | fitness | n |",
+                     "|---|---|---|---:|---:|---:|---:|"]
+            rows = sorted(range(start, end), key=lambda r: (actions[r] != action, -prediction[r]))
+            for r in rows:
+                act = actions[r]
+                lines.append(f"| {'●' if act == action else ''} | "
+                             f"{action_names[act] if act < len(action_names) else act} | {condition_of[which[r]]} | "
+                             f"{prediction[r]:.1f} | {error[r]:.1f} | {fitness[r]:.3f} | {numerosity[r]} |")
+            lines += ["", legend]
+            documents.append("\n".join(lines))
+            start = end
+        return documents
+
+    def _named_condition(self, robot: int, text: str, bit_names: list[str]) -> str:
+        """A condition's text (``01#...``) in bit names, by group (the name before its first
+        ``<`` or ``.``): a group with one or two bits specified names them (``ball.held``, ``not
+        ball.seen``), one with more gives its pattern (``ir_right45 #111``: see ``_groups``)."""
+        key = (robot, text)
+        named = self._condition_names.get(key)
+        if named is None:
+            parts = []
+            for group, members in _groups(bit_names):
+                specified = [j for j in members if j < len(text) and text[j] != "#"]
+                if not specified:
+                    continue
+                if len(specified) <= 2 or len(members) == 1:
+                    parts += [bit_names[j] if text[j] == "1" else f"not {bit_names[j]}" for j in specified]
+                else:
+                    parts.append(f"{group} {''.join(text[j] for j in members)}")
+            named = ", ".join(parts) if parts else "any input"
+            if len(self._condition_names) > 200_000:
+                self._condition_names.clear()
+            self._condition_names[key] = named
+        return named
 
     def _send_images(self, images: list) -> None:
         rr = self.rr
@@ -505,27 +635,34 @@ class RerunRecorder(Recorder):
             image_format = rr.components.ImageFormat(width=width, height=height,
                                                      color_model={1: "L", 3: "RGB", 4: "RGBA"}[channels],
                                                      channel_datatype="U8")
-            self.rec.send_columns(
+            self._send(
                 f"{self._names[robot]}/camera", indexes=self._index(*zip(*[g[1:4] for g in group])),
                 columns=rr.Image.columns(buffer=np.stack([g[4] for g in group]).reshape(len(group), -1),
                                          format=[image_format] * len(group)))
 
     def end_problem(self, problem: int, mode: str, figures: dict[str, dict[str, float]]) -> None:
-        self._figures.append((problem, mode, figures))
+        self._figures.append((problem, max(self._robot_step.values(), default=0), mode, figures))
 
     def _send_figures(self, rows: list) -> None:
         rr, rec = self.rr, self.rec
-        series: dict[str, tuple[list, list]] = {}
-        for problem, mode, per_robot in rows:
+        series: dict[str, tuple[list, list, list]] = {}
+        for problem, step, mode, per_robot in rows:
             for robot, figures in per_robot.items():
                 for name, value in figures.items():
                     if value == value:  # NaN: nothing to plot
-                        problems, values = series.setdefault(f"plots/{mode}/{robot}/{name}", ([], []))
+                        problems, steps, values = series.setdefault(f"plots/{mode}/{robot}/{name}", ([], [], []))
                         problems.append(problem)
+                        steps.append(step)
                         values.append(float(value))
-        for entity, (problems, values) in series.items():
-            rec.send_columns(entity, indexes=[rr.TimeColumn("problem", sequence=np.array(problems))],
-                             columns=rr.Scalars.columns(scalars=np.array(values)))
+        for entity, (problems, steps, values) in series.items():
+            if entity not in self._styled:  # a line with a mark at each problem: one problem shows too
+                self._styled.add(entity)
+                label = " ".join(entity.split("/")[-2:])  # robot and figure
+                rec.log(entity, rr.SeriesLines(names=label), rr.SeriesPoints(names=label, marker_sizes=3.0),
+                        static=True)
+            self._send(entity, indexes=[rr.TimeColumn("problem", sequence=np.array(problems)),
+                                        rr.TimeColumn("step", sequence=np.array(steps))],
+                       columns=rr.Scalars.columns(scalars=np.array(values)))
 
     def fail(self, reason: str) -> None:
         """Keep what was recorded, with the reason as the last event (a failed run is worth
@@ -544,6 +681,8 @@ class RerunRecorder(Recorder):
         """Send what is buffered, finish the file and move it into place (written to a
         temporary name until then, so a killed process leaves no half recording)."""
         self._flush()
+        if self.path is not None and self._task is not None:  # every view of the file with data
+            self.rec.send_blueprint(self._blueprint(self._task, self._has_data))
         try:
             self.rec.flush()
         except RuntimeError as exc:  # the live viewer went away: the run and its file matter more

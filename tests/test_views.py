@@ -1,0 +1,89 @@
+"""Every view of a recording's blueprint shows data: checked against the recording itself.
+
+The blueprint a viewer shows is the last one a recording holds (the recorder sends it again
+at the end, without the views that got no data). Each of its views must show entities of
+the recording that hold what that kind of view draws, on the ``step`` timeline a viewer
+opens with (or static, for the arena), and the seed's "rule activations" view must be there.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from ics_lab.display.read import Recording
+from ics_lab.runs.run import RunSpec, run
+
+# what a kind of view draws: a component of one of these archetypes
+DRAWS = {"3D": ("Points3D", "Arrows3D", "LineStrips3D", "Boxes3D"), "2D": ("Image",), "TimeSeries": ("Scalars",),
+         "TextLog": ("TextLog",), "TextDocument": ("TextDocument",)}
+STATIC_OK = {"3D"}  # the walls of an arena are data for a 3D view; the others draw along the timeline
+
+RUNS = {
+    "wall_follow": RunSpec("wall_follow", "wall_follower", problems=2, task_options={"episode_steps": 60}),
+    "soccer, 2 vs 2": RunSpec("soccer", "striker", problems=2, task_options={"team_size": 2, "episode_steps": 30}),
+    "woods2": RunSpec("woods2", "oracle", problems=4),
+}
+
+
+@pytest.fixture(scope="module", params=sorted(RUNS))
+def recording(request, tmp_path_factory):
+    out = tmp_path_factory.mktemp("views")
+    run(RUNS[request.param], out, record=True, image_interval=5)
+    return request.param, Recording(out / "run.rrd")
+
+
+def _drawn(rec: Recording, entity: str, kind: str) -> bool:
+    timelines = {"step", ""} if kind in STATIC_OK else {"step"}
+    return any(component.split(":")[0] in DRAWS[kind] and timelines & on
+               for component, on in rec.components[entity].items())
+
+
+def test_every_view_of_the_blueprint_shows_data(recording):
+    name, rec = recording
+    views = rec.views()
+    assert views, name
+    for view in views:
+        assert view["kind"] in DRAWS, (name, view)
+        shown = [entity for entity in rec.shown_by(view) if _drawn(rec, entity, view["kind"])]
+        assert shown, f"{name}: view {view['name']!r} ({view['kind']}, {view['origin']}) shows nothing"
+
+
+def test_the_views_a_person_needs_are_there(recording):
+    name, rec = recording
+    names = [view["name"] for view in rec.views()]
+    robots = sorted(entity.split("/")[1] for entity in rec.components if entity.endswith("/now"))
+    assert len(robots) == (2 if "2 vs 2" in name else 1), (name, robots)  # the scripted side has no learners
+    for robot in robots:  # the seed's rule activations: the match set, by bit name, at each step
+        assert f"{robot}: now (what it senses, its rules, who chose)" in names, (name, names)
+        assert f"{robot}: decisions and events" in names
+    assert "world (from above)" in names and "reward per step" in names
+    has_camera = not name.startswith("woods2")
+    assert any(view["kind"] == "2D" for view in rec.views()) == has_camera, name
+    assert any(n.startswith("exploit problems") for n in names) and any(n.startswith("explore problems") for n in names)
+
+
+def test_the_now_document_names_the_rules_bits(recording):
+    name, rec = recording
+    robot = min(entity for entity in rec.components if entity.endswith("/now"))
+    document = rec.values(robot, "TextDocument:text")
+    steps = rec.values(robot.replace("/now", "/decision"), "TextLog:text")
+    assert len(document) == len(steps) > 0
+    text = document[-1][0]
+    assert text.startswith("**step ") and "| action | condition | prediction | error | fitness | n |" in text
+    assert "chosen by" in text and "senses (the bits that are 1)" in text
+
+
+def test_a_view_without_data_is_left_out_of_the_finished_recording(tmp_path, monkeypatch):
+    """A run whose exploit problems sent no figures (as a teaching session's, which has none):
+    the blueprint sent at the start has the exploit view, the one at the end has not."""
+    import ics_lab.display.rerun as recorder
+
+    end_problem = recorder.RerunRecorder.end_problem
+    monkeypatch.setattr(recorder.RerunRecorder, "end_problem", lambda self, problem, mode, figures: None
+                        if mode == "exploit" else end_problem(self, problem, mode, figures))
+    run(RUNS["wall_follow"], tmp_path, record=True)
+    rec = Recording(tmp_path / "run.rrd")
+    names = [view["name"] for view in rec.views()]
+    assert not any(n.startswith("exploit problems") for n in names) and any(n.startswith("explore") for n in names)
+    assert len(rec.blueprints) == 2  # the first, sent as the run began, had every view
+    test_every_view_of_the_blueprint_shows_data(("exploit figures left out", rec))
