@@ -35,8 +35,9 @@ def add_view(sub: argparse._SubParsersAction) -> None:
                     help="serve rerun's web viewer on 127.0.0.1 instead of opening a window (no display needed): "
                     "prints its URL and the ssh tunnel to reach it from a laptop; runs until Ctrl-C")
     vw.add_argument("--port", type=int, metavar="P",
-                    help="with --web: the page's port (the recording's is P+1; default 9090 and 9091, or free ones)")
-    vw.add_argument("--print-command", action="store_true", help="print the viewer command instead of running it")
+                    help="with --web: the page's port (default 9090, or a free one if it is taken)")
+    vw.add_argument("--print-command", action="store_true",
+                    help="print the viewer command (with --web: the page's URL) instead of running it")
     vw.add_argument("--bind", default="127.0.0.1", metavar="ADDR",
                     help="IP address the viewer's gRPC server listens on (default 127.0.0.1: only this machine "
                     "can connect; 0.0.0.0: every machine that reaches this one)")

@@ -11,7 +11,7 @@ The viewer's gRPC server (which SDKs and other viewers connect to) is bound to
 
 from __future__ import annotations
 
-import importlib.util
+import contextlib
 import ipaddress
 import os
 import shlex
@@ -21,7 +21,7 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from ics_lab.errors import ConfigError, FileFormatError, SetupError
@@ -129,17 +129,6 @@ def view(run: str | Path, dry_run: bool = False, bind: str = LOCAL) -> list[str]
 # -- the web viewer -------------------------------------------------------------------
 
 
-def rerun_executable() -> str:
-    """The rerun program itself: rerun-sdk's ``rerun`` command is a Python wrapper that runs it
-    as a child, which a signal to the wrapper would leave running."""
-    spec = importlib.util.find_spec("rerun_cli")
-    if spec is not None and spec.origin:
-        native = Path(spec.origin).with_name("rerun.exe" if sys.platform.startswith("win") else "rerun")
-        if native.is_file():
-            return str(native)
-    return rerun_binary()
-
-
 def free_port(wanted: int | None, option: str, default: int | None = None) -> int:
     """A port on 127.0.0.1 that no program holds: ``wanted`` (else an error naming
     ``option``), or ``default`` if it is free, or one the system picks."""
@@ -156,8 +145,8 @@ def free_port(wanted: int | None, option: str, default: int | None = None) -> in
 
 
 def check_port(port: int | None, option: str = "--port") -> int | None:
-    if port is not None and not 0 < port < 65535:
-        raise ConfigError(f"{option} {port} is not a port number: give one of 1-65534 (the next one is used too)")
+    if port is not None and not 0 < port < 65536:
+        raise ConfigError(f"{option} {port} is not a port number: give one of 1-65534")
     return port
 
 
@@ -167,13 +156,10 @@ def tunnel_text(ports: list[int]) -> str:
     return f"ssh -N {forwards} USER@{socket.gethostname()}"
 
 
-def wait_for(port: int, seconds: float, process: subprocess.Popen | None = None) -> bool:
-    """Whether something listens on ``port`` of 127.0.0.1 within ``seconds`` (False at once
-    if ``process`` ends first)."""
+def wait_for(port: int, seconds: float) -> bool:
+    """Whether something listens on ``port`` of 127.0.0.1 within ``seconds``."""
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
-        if process is not None and process.poll() is not None:
-            return False
         try:
             socket.create_connection((LOCAL, port), timeout=0.5).close()
             return True
@@ -183,101 +169,59 @@ def wait_for(port: int, seconds: float, process: subprocess.Popen | None = None)
 
 
 def view_web(run: str | Path, port: int | None = None, dry_run: bool = False,
-             say: Callable[[str], None] = lambda text: print(text, file=sys.stderr, flush=True)) -> list[str]:
-    """Serve ``run`` (a run folder or an .rrd file) in rerun's web viewer on 127.0.0.1 (see
-    ``ics_lab.display.web``: nothing is fetched from the internet), and say the page's URL and
-    the ssh line that reaches it from another machine; until Ctrl-C or SIGTERM, which end the
-    viewer too. ``port``: the page's port (the recording's is the next one); default 9090
-    and 9091 if they are free, else free ones. Returns rerun's command."""
+             say: Callable[[str], None] = lambda text: print(text, file=sys.stderr, flush=True)) -> str:
+    """Serve ``run`` (a run folder or an .rrd file) in rerun's web viewer on 127.0.0.1, from this
+    process (``ics_lab.display.web``: nothing is fetched from the internet; the browser
+    downloads the recording from the same port and draws it itself), and say the page's URL
+    and the ssh line that reaches it from another machine; until Ctrl-C or SIGTERM. ``port``:
+    the page's port (default 9090 if it is free, else a free one). Returns the URL."""
     from ics_lab.display.web import PageServer, page_url
 
     path = recording_path(run)
     check_port(port)
     web_port = free_port(port, f"--port {port}", WEB_PORT)
-    data_port = free_port(web_port + 1 if port is not None else None, f"--port {port} (the recording's port is the "
-                          "next one)", WEB_PORT + 1 if web_port == WEB_PORT else None)
-    rerun_page = free_port(None, "rerun's page")  # rerun's own page server, behind ours
-    command = [rerun_executable(), str(path), "--serve-web", "--web-viewer-port", str(rerun_page),
-               "--port", str(data_port), "--bind", LOCAL, "--hide-welcome-screen"]
+    url = page_url(web_port, f"http://{LOCAL}:{web_port}/recording/{path.name}")
     if dry_run:
-        print(shlex.join(command), flush=True)
-        return command
-    env = {**os.environ, "RERUN_ANALYTICS": "0"}
-    subprocess.run([rerun_executable(), "analytics", "disable"], env=env, capture_output=True, check=False)
-    url = page_url(web_port, f"rerun+http://{LOCAL}:{data_port}/proxy")
-    with Serving(command, env, rerun_page, f"the web viewer of {path}") as rerun:
-        with PageServer(web_port, rerun_page):
-            say(served_text(f"{path} in rerun's web viewer", url, [web_port, data_port]))
-            rerun.wait()
-    return command
+        print(url, flush=True)
+        return url
+    with serving_web_viewer() as rerun_page, PageServer(web_port, rerun_page, files={f"/recording/{path.name}": path}):
+        say(served_text(f"{path} in rerun's web viewer", url, [web_port]))
+        wait_for_stop()
+    return url
 
 
 def served_text(what: str, url: str, ports: list[int]) -> str:
     return (f"serving {what} at\n  {url}\n"
-            f"only this machine can connect; from a laptop, tunnel the ports first ({tunnel_text(ports)}) and "
-            "open the same URL there. Ctrl-C stops it.")
+            f"only this machine can connect; from a laptop, tunnel {'the ports' if len(ports) > 1 else 'the port'} "
+            f"first ({tunnel_text(ports)}) and open the same URL there. Ctrl-C stops it.")
 
 
-class Serving:
-    """A rerun server (``command``, in a session of its own) that listens on ``port`` within
-    30 s; on leaving, it and every process it started end. Ctrl-C and SIGTERM end the wait."""
+@contextlib.contextmanager
+def serving_web_viewer() -> Iterator[int]:
+    """rerun's web viewer (its page and code, from the rerun-sdk wheel) served by this process on
+    a free port of 127.0.0.1, with rerun's analytics off: the port. It ends with the process."""
+    os.environ["RERUN_ANALYTICS"] = "0"
+    from ics_lab.display.rerun import import_rerun
 
-    def __init__(self, command: list[str], env: dict[str, str], port: int, what: str) -> None:
-        self.command, self.env, self.port, self.what = command, env, port, what
+    rr = import_rerun()
+    port = free_port(None, "rerun's page")
+    rr.serve_web_viewer(bind_ip=LOCAL, web_port=port, open_browser=False)
+    if not wait_for(port, 30.0):
+        raise SetupError(f"rerun's web viewer did not start on port {port} of {LOCAL} within 30 s")
+    yield port
 
-    def __enter__(self) -> Serving:
-        import tempfile
 
-        self.log = tempfile.TemporaryFile()  # rerun's messages, for an error (a pipe could fill and stall it)
-        self.process = subprocess.Popen(self.command, env=self.env, stdin=subprocess.DEVNULL, stdout=self.log,
-                                        stderr=self.log, start_new_session=True)
-        self.previous = signal.signal(signal.SIGTERM, _interrupt)
-        try:
-            if not wait_for(self.port, 30.0, self.process):
-                why = self.messages() if self.process.poll() is not None else "it did not listen within 30 s"
-                raise SetupError(f"{self.what}: rerun's web viewer did not start ({why})")
-        except BaseException:
-            self.__exit__(None, None, None)
-            raise
-        return self
-
-    def messages(self) -> str:
-        self.log.seek(0)
-        return self.log.read().decode(errors="replace").strip()[-600:] or f"exit status {self.process.returncode}"
-
-    def wait(self) -> None:
-        """Until rerun ends (an error) or Ctrl-C or SIGTERM (the usual end)."""
-        try:
-            status = self.process.wait()
-        except KeyboardInterrupt:
-            print("stopped", file=sys.stderr, flush=True)
-            return
-        raise SetupError(f"{self.what}: rerun's web viewer exited with status {status} ({self.messages()})")
-
-    def __exit__(self, *exc: object) -> None:
-        signal.signal(signal.SIGTERM, self.previous)
-        end_session(self.process)
-        self.log.close()
+def wait_for_stop() -> None:
+    """Until Ctrl-C or SIGTERM."""
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        print("stopped", file=sys.stderr, flush=True)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _interrupt(number: int, frame: object) -> None:
     raise KeyboardInterrupt
-
-
-def end_session(process: subprocess.Popen) -> None:
-    """End ``process`` (started with a session of its own) and whatever it started."""
-    if process.poll() is None:
-        try:
-            os.killpg(process.pid, signal.SIGTERM)
-        except ProcessLookupError:
-            pass
-        try:
-            process.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            pass
-    try:
-        os.killpg(process.pid, signal.SIGKILL)  # children left behind by the leader
-    except (ProcessLookupError, PermissionError):
-        pass
-    if process.poll() is None:
-        process.wait()

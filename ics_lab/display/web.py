@@ -6,9 +6,10 @@ the rerun-sdk wheel); its page links a web font on fonts.googleapis.com, and the
 fetches the examples of its welcome screen from app.rerun.io. ``PageServer`` stands in
 front of rerun's web server: it passes every file through but the page, from which it drops
 the font's links (the page's loading text falls back to the browser's sans-serif; the viewer
-draws its own fonts), and answers the examples list with an empty one; the page's URL
-(``page_url``) hides the welcome screen and points the viewer at that list and at the
-recording's data server.
+draws its own fonts), and answers the examples list with an empty one; it also serves the
+files it is given (a recording, which the viewer downloads and draws in the browser). The
+page's URL (``page_url``) hides the welcome screen and points the viewer at that list and
+at the recording: a file it serves, or a live stream's server.
 """
 
 from __future__ import annotations
@@ -16,7 +17,9 @@ from __future__ import annotations
 import http.client
 import http.server
 import re
+import shutil
 import threading
+from pathlib import Path
 from urllib.parse import quote
 
 LOCAL = "127.0.0.1"
@@ -41,9 +44,9 @@ class PageServer:
     """Serves rerun's web viewer, found at ``upstream`` (a port of 127.0.0.1), on ``port`` of
     127.0.0.1 (see the module docstring), in a thread, until ``close()``."""
 
-    def __init__(self, port: int, upstream: int) -> None:
+    def __init__(self, port: int, upstream: int, files: dict[str, Path] | None = None) -> None:
         self.upstream = upstream
-        handler = type("Handler", (_Handler,), {"upstream": upstream})
+        handler = type("Handler", (_Handler,), {"upstream": upstream, "files": dict(files or {})})
         self.server = http.server.ThreadingHTTPServer((LOCAL, port), handler)
         self.server.daemon_threads = True
         self.port = self.server.server_address[1]
@@ -64,6 +67,7 @@ class PageServer:
 
 class _Handler(http.server.BaseHTTPRequestHandler):
     upstream: int
+    files: dict[str, Path]
     protocol_version = "HTTP/1.1"
 
     def log_message(self, format: str, *args: object) -> None:  # noqa: A002 - the base class's name
@@ -73,6 +77,8 @@ class _Handler(http.server.BaseHTTPRequestHandler):
         path = self.path.split("?", 1)[0]
         if path == EXAMPLES:
             return self._send(200, b"[]", {"Content-Type": "application/json"})
+        if path in self.files:
+            return self._send_file(self.files[path])
         try:
             connection = http.client.HTTPConnection(LOCAL, self.upstream, timeout=30)
             connection.request("GET", self.path, headers={"Accept-Encoding": "identity"})
@@ -100,6 +106,20 @@ class _Handler(http.server.BaseHTTPRequestHandler):
             self.close_connection = True
         finally:
             connection.close()
+
+    def _send_file(self, path: Path) -> None:
+        try:
+            with open(path, "rb") as fh:
+                size = path.stat().st_size
+                self.send_response(200)
+                self.send_header("Content-Type", "application/octet-stream")
+                self.send_header("Content-Length", str(size))
+                self.end_headers()
+                shutil.copyfileobj(fh, self.wfile, 1 << 20)
+        except (BrokenPipeError, ConnectionResetError):
+            self.close_connection = True
+        except OSError as exc:
+            self._send(404, f"{path.name}: cannot read it ({exc.strerror})".encode(), {"Content-Type": "text/plain"})
 
     def _send(self, status: int, body: bytes, headers: dict[str, str]) -> None:
         self.send_response(status)
