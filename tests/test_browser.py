@@ -110,3 +110,47 @@ def test_a_taken_port_is_a_clear_error(tmp_path):
     assert taken.returncode == 2
     assert f"--port {port}: port {port} on 127.0.0.1 is taken by another program" in taken.stderr
     assert "Traceback" not in taken.stderr
+
+
+def test_a_teaching_session_live_in_the_web_viewer(tmp_path):
+    """`ics-lab teach --live web` in a real terminal: the page it prints shows the session as it
+    goes, every view with data, nothing from the internet; quitting ends the page with it."""
+    import re
+    import threading
+
+    from terminal import Pty  # tests/terminal.py
+
+    chromium()
+    out = tmp_path / "me"
+    term = Pty(["wall_follow", "--out", str(out), "--live", "web", "--view", "world", "--realtime", "2",
+                "--option", "episode_steps=30"])
+    reading = threading.Event()
+
+    def keep_reading() -> None:  # a terminal nobody reads would block the session's writes
+        while not reading.is_set() and term.proc.poll() is None:
+            term.read(0.05)
+
+    try:
+        term.until(lambda s: s.startswith("[autonomous]"))
+        url = re.search(r"http://127\.0\.0\.1:\d+/\?url=\S+", term.screen.decode(errors="replace")).group(0)
+        assert "ssh -N -L" in term.screen.decode(errors="replace")
+        reader = threading.Thread(target=keep_reading)
+        reader.start()
+        try:
+            shown = page(url, ready=lambda image: int((abs(image.astype(int) - WALL).max(axis=2) <= 12).sum()) > 200)
+        finally:
+            reading.set()
+            reader.join()
+        os.write(term.master, b"x")
+        assert term.finish() == 0, term.screen.decode(errors="replace")[-2000:]
+    finally:
+        term.close()
+    assert shown.outside() == [], shown.outside()
+    assert shown.problems() == [], shown.problems()
+    assert shown.badges() == 0
+    assert shown.pixels(WALL) > 200
+    port = int(re.search(r"http://127\.0\.0\.1:(\d+)/", url).group(1))
+    import socket
+
+    with socket.socket() as probe:  # the page went with the session
+        assert probe.connect_ex(("127.0.0.1", port)) != 0

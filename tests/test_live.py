@@ -567,8 +567,8 @@ def _contents(folder: Path) -> dict[str, bytes]:
     (("--realtime", "0"), r"--realtime 0: give a finite speed factor > 0 \(1: real time"),
     (("--realtime", "abc"), r"--realtime abc: give a finite speed factor > 0"),
     (("--realtime", "inf"), r"--realtime inf: give a finite speed factor > 0"),
-    (("--live", "ftp://x"), r"--live ftp://x: give serve, serve:PORT, or the URL of a viewer on this machine, "
-                            r"rerun\+http://127\.0\.0\.1:PORT/proxy"),
+    (("--live", "ftp://x"), r"--live ftp://x: give serve, serve:PORT, web \(rerun's web viewer for a browser\), "
+                            r"web:PORT, or the URL of a viewer on this machine, rerun\+http://127\.0\.0\.1:PORT/proxy"),
     (("--live", "rerun+http://10.0.0.1:9876/proxy"), r"--live rerun\+http://10\.0\.0\.1:9876/proxy: give serve, "
                                                      r".*streams stay on localhost"),
     (("--live", "serve:99999"), r"--live serve:99999: '99999' is not a port number \(1-65535\)"),

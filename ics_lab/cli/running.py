@@ -28,6 +28,12 @@ def cmd_run(args: argparse.Namespace) -> int:
             print(f"\r  problem {problem}/{args.problems}", end="", file=sys.stderr, flush=True)
 
     def announce(url: str) -> None:
+        if url.startswith("http://"):  # --live web: rerun's web viewer, for a browser
+            from ics_lab.display.viewer import served_text, web_ports
+
+            print(served_text("the live run in rerun's web viewer", url, web_ports(url)).replace(
+                "Ctrl-C stops it.", "It serves until the run ends."), file=sys.stderr, flush=True)
+            return
         print(f"streaming live to {url}" + (f" (point a viewer at it: rerun --connect {url} --bind "
                                             "127.0.0.1; it serves until the run ends)"
                                             if live.startswith("serve") else ""),
@@ -84,7 +90,8 @@ def add_run(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--live", nargs="?", const="serve", default=None, metavar="WHERE",
                    help="stream the recording live to a rerun viewer on this machine, each step within 0.1 s: "
                    "--live (or serve, serve:PORT) serves it on 127.0.0.1 and prints the URL to connect a viewer "
-                   "to; --live rerun+http://127.0.0.1:PORT/proxy sends it to a viewer already listening there "
+                   "to; --live web (or web:PORT) serves rerun's web viewer too and prints the page's URL for a "
+                   "browser; --live rerun+http://127.0.0.1:PORT/proxy sends it to a viewer already listening there "
                    "(rerun --bind 127.0.0.1 --port PORT); with --record, the file is written too. Put it after "
                    "TASK, or write "
                    "--live=WHERE")
@@ -150,8 +157,9 @@ def add_teach(sub: argparse._SubParsersAction) -> None:
                    help="what the live view shows: what the robot senses (its IR rays and camera, the default: "
                    "teaching from sensor information) or the arena from above (teaching from observation)")
     t.add_argument("--live", default="serve", metavar="WHERE",
-                   help="where to stream: serve (default), serve:PORT, a viewer's rerun+http://127.0.0.1:PORT/proxy, "
-                   "or off")
+                   help="where to stream: serve (default), serve:PORT, web (rerun's web viewer for a browser, here "
+                   "or on a laptop through ssh: the page's URL is printed), web:PORT, a viewer's "
+                   "rerun+http://127.0.0.1:PORT/proxy, or off")
     t.add_argument("--viewer", default="auto", choices=("auto", "open", "none"),
                    help="open the rerun viewer on the stream: auto (where there is a display; default), open, none")
     t.add_argument("--record", action="store_true", help="also write run.rrd (ics-lab view DIR)")

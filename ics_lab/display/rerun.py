@@ -75,11 +75,14 @@ LIVE_SECONDS = 0.1  # streaming live: what is buffered is sent at least this oft
 SINK_CHECK_SECONDS = 2.0
 FLUSH_CHECK_SECONDS = 8.0
 LOW_SPACE = 1 << 16
-# --live WHERE: serve (a free port), serve:PORT, or the URL of a viewer listening on this machine
+# --live WHERE: serve (a free port), serve:PORT, web (a browser's page on a free port, and the
+# stream), web:PORT, or the URL of a viewer listening on this machine
 LIVE_SERVE = re.compile(r"serve(?::(.*))?")
+LIVE_WEB = re.compile(r"web(?::(.*))?")
 LIVE_URL = re.compile(r"rerun\+http://(?:127\.0\.0\.1|localhost):([^/]*)/proxy")
-LIVE_FORMS = ("give serve, serve:PORT, or the URL of a viewer on this machine, rerun+http://127.0.0.1:PORT/proxy "
-              "(streams stay on localhost; reach another machine's viewer through an ssh tunnel)")
+LIVE_FORMS = ("give serve, serve:PORT, web (rerun's web viewer for a browser), web:PORT, or the URL of a viewer on "
+              "this machine, rerun+http://127.0.0.1:PORT/proxy (streams stay on localhost; reach them from another "
+              "machine through an ssh tunnel)")
 
 
 def import_rerun() -> ModuleType:
@@ -210,7 +213,7 @@ class RerunRecorder(Recorder):
 
     def __init__(self, path: str | Path | None, image_interval: int = DEFAULT_IMAGE_INTERVAL,
                  application: str = "ics-lab", live: str | None = None, view: str | None = None,
-                 focus: str | None = None) -> None:
+                 focus: str | None = None, modes: tuple[str, ...] = ("exploit", "explore")) -> None:
         if image_interval < 0:
             raise IcsLabError(f"image interval {image_interval} is invalid: use 0 (no images) or more steps")
         if path is None and live is None:
@@ -221,7 +224,11 @@ class RerunRecorder(Recorder):
         # The layout: None, every view; "sensors", what robot ``focus`` senses (its IR rays and
         # hits in place of the arena, its camera); "world", the arena from above (ics-lab teach --view).
         self.view, self.focus = view, focus
+        self.modes = modes  # the kinds of problem the run has: each has its plot (a teaching session: explore)
         self.live_url: str | None = None
+        self.web_url: str | None = None  # with --live web: the browser's page
+        self.web_ports: list[int] = []  # and the ports a laptop's ssh tunnel needs
+        self._web = None
         self.live = live is not None
         self.rec = self.rr.RecordingStream(application)
         sinks = []
@@ -239,6 +246,8 @@ class RerunRecorder(Recorder):
                 raise
             raise IcsLabError(f"--live {live}: cannot stream there ({exc}); pick another port "
                               "(serve:PORT), or --live serve for a free one") from None
+        if live is not None and LIVE_WEB.fullmatch(live):
+            self._serve_page(web_page_port(live))
         self._columns: dict[int, StepColumns] = {}  # per robot
         self._robot_step: dict[int, int] = {}  # per robot, its last step recorded
         self._full = False  # a robot's columns are full: send
@@ -266,6 +275,21 @@ class RerunRecorder(Recorder):
             server_sink = getattr(self.rr, "RelayServerSink", None) or self.rr.GrpcServerSink
             return server_sink("127.0.0.1", port)
         return self.rr.GrpcSink(self.live_url)
+
+    def _serve_page(self, page_port: int) -> None:
+        """rerun's web viewer on ``page_port`` of 127.0.0.1, showing the live stream, from this
+        process (ics_lab.display.web): it ends with the recorder."""
+        import contextlib
+
+        from ics_lab.display.viewer import serving_web_viewer
+        from ics_lab.display.web import PageServer, page_url
+
+        stack = contextlib.ExitStack()
+        rerun_page = stack.enter_context(serving_web_viewer())
+        stack.enter_context(PageServer(page_port, rerun_page))
+        self._web = stack
+        self.web_url = page_url(page_port, self.live_url)
+        self.web_ports = [page_port, int(self.live_url.rsplit(":", 1)[1].split("/", 1)[0])]
 
     @property
     def tmp_path(self) -> Path:
@@ -361,7 +385,7 @@ class RerunRecorder(Recorder):
         plots = [view for view, entities in (
             *((rrb.TimeSeriesView(origin=f"plots/{mode}", name=f"{mode} problems: {main}",
                                   contents=[f"$origin/{name}/{main}" for name in names]),
-               [f"plots/{mode}/{name}/{main}" for name in names]) for mode in ("exploit", "explore")),
+               [f"plots/{mode}/{name}/{main}" for name in names]) for mode in self.modes),
             (rrb.TimeSeriesView(origin="plots/explore", name="rules (macroclassifiers)",
                                 contents=[f"$origin/{name}/macro_size" for name in names]),
              [f"plots/explore/{name}/macro_size" for name in names]),
@@ -694,20 +718,37 @@ class RerunRecorder(Recorder):
             print(f"ics-lab: warning: --live {self.live_url}: the stream was cut ({exc}); the run went on "
                   "without it", file=sys.stderr, flush=True)
         self.rec.disconnect()
+        if self._web is not None:
+            self._web.close()
+            self._web = None
         if self.path is not None:
             self.tmp_path.replace(self.path)
 
 
 def check_live_form(live: str) -> None:
-    """The form of a --live value (serve, serve:PORT or a localhost URL), checked without
-    touching the network: whether a viewer listens, or a port is free, ``live_address`` tells."""
-    serve = LIVE_SERVE.fullmatch(live)
-    url = None if serve else LIVE_URL.fullmatch(live)
-    if not (serve or url):
+    """The form of a --live value (serve, serve:PORT, web, web:PORT or a localhost URL), checked
+    without touching the network: whether a viewer listens, or a port is free, ``live_address``
+    tells."""
+    form = LIVE_SERVE.fullmatch(live) or LIVE_WEB.fullmatch(live) or LIVE_URL.fullmatch(live)
+    if not form:
         raise IcsLabError(f"--live {live}: {LIVE_FORMS}")
-    port = serve.group(1) if serve else url.group(1)
-    if port is not None:
-        _port(port, live)
+    if form.group(1) is not None:
+        _port(form.group(1), live)
+
+
+def web_page_port(live: str) -> int | None:
+    """For --live web or web:PORT, the port of the browser's page (checked free: PORT, else
+    9090 or a free one); None for the other forms."""
+    web = LIVE_WEB.fullmatch(live)
+    if web is None:
+        return None
+    from ics_lab.display.viewer import WEB_PORT, free_port
+
+    wanted = None if web.group(1) is None else _port(web.group(1), live)
+    try:
+        return free_port(wanted, f"--live {live}", WEB_PORT)
+    except IcsLabError as exc:
+        raise IcsLabError(str(exc).replace("leave --port out", "use --live web")) from None
 
 
 def live_address(live: str) -> tuple[bool, int]:
@@ -716,6 +757,9 @@ def live_address(live: str) -> tuple[bool, int]:
     PORT if no other program holds it); a ``rerun+http://127.0.0.1:PORT/proxy`` URL: send
     to a viewer listening there (it must be listening now). Needs no rerun import."""
     check_live_form(live)
+    if LIVE_WEB.fullmatch(live):  # the stream on a free port, beside the page's
+        web_page_port(live)
+        return True, _free_port(None, live)
     serve = LIVE_SERVE.fullmatch(live)
     if serve:
         return True, _free_port(None if serve.group(1) is None else int(serve.group(1)), live)

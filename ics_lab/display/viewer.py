@@ -190,6 +190,16 @@ def view_web(run: str | Path, port: int | None = None, dry_run: bool = False,
     return url
 
 
+def web_ports(url: str) -> list[int]:
+    """The ports of this machine a page's URL (``ics_lab.display.web.page_url``) needs: the page's,
+    and a live stream's where its data comes from one."""
+    from urllib.parse import parse_qs, urlsplit
+
+    page = urlsplit(url)
+    data = urlsplit(parse_qs(page.query).get("url", [""])[0])
+    return [page.port] + ([data.port] if data.port and data.port != page.port else [])
+
+
 def served_text(what: str, url: str, ports: list[int]) -> str:
     return (f"serving {what} at\n  {url}\n"
             f"only this machine can connect; from a laptop, tunnel {'the ports' if len(ports) > 1 else 'the port'} "

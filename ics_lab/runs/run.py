@@ -607,7 +607,7 @@ def _run(spec: RunSpec, task: Task, sessions: list[Session], teachers: list[str]
          live: str | None, announce: Callable[[str], None] | None, durable: bool) -> RunResult:
     recorder = make_recorder(None if out is None else Path(out), record, live, image_interval)
     if announce is not None and getattr(recorder, "live_url", None):
-        announce(recorder.live_url)
+        announce(getattr(recorder, "web_url", None) or recorder.live_url)  # a browser's page, or the stream
     start = time.perf_counter()
     try:
         with Driver(task, sessions, recorder, pacer) as driver:

@@ -305,11 +305,18 @@ def _session(spec: RunSpec, task: Any, sessions: list, teacher_texts: list[str],
         from ics_lab.display.rerun import RerunRecorder
 
         recorder = RerunRecorder(out / "run.rrd" if settings.record else None, image_interval=1 if task.has_camera
-                                 else 0, live=settings.live, view=settings.view, focus=robot.name)
+                                 else 0, live=settings.live, view=settings.view, focus=robot.name, modes=("explore",))
         driver.recorder = recorder
         recorder.begin_run(task, RunDescription(spec.task, spec.teacher, spec.seed, spec.problems))
         if recorder.live_url:
-            _open_viewer(recorder.live_url, settings.viewer, status.say)
+            if recorder.web_url:  # --live web: a browser's page, here or through a tunnel
+                from ics_lab.display.viewer import served_text, web_ports
+
+                status.say(served_text("the live view in rerun's web viewer", recorder.web_url,
+                                       web_ports(recorder.web_url)).replace("Ctrl-C stops it.",
+                                                                            "It serves until the session ends."))
+            else:
+                _open_viewer(recorder.live_url, settings.viewer, status.say)
     start = clock()
     log = TeachingLog(out / FILE, {"task": spec.task, "task_options": spec.task_options, "seed": spec.seed,
                                    "robot": robot.name, "robot_index": person, "teacher": settings.teacher,
