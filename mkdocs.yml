@@ -10,6 +10,7 @@ theme:
 markdown_extensions:
   - toc:
       permalink: true
+  - attr_list  # an image's width: ![...](pictures/x.png){ width="45%" }
 validation:
   omitted_files: warn
   absolute_links: warn

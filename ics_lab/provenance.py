@@ -40,7 +40,7 @@ PACKAGES = ("ics_lab", "ics_lab.tasks", "ics_lab.teachers", "ics_lab.models")
 READERS = (*(f"ics_lab/cli/{name}.py" for name in ("__init__", "__main__", "arguments", "listing", "populations",
                                                     "report", "running", "sweeping")),
            "ics_lab/sweeps/compare.py", "ics_lab/analysis/summary.py",
-           "ics_lab/analysis/stats.py", "ics_lab/analysis/plots.py")
+           "ics_lab/analysis/stats.py", "ics_lab/analysis/plots.py", "ics_lab/analysis/pictures.py")
 
 
 def _package_files() -> dict[Path, str]:

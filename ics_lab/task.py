@@ -61,6 +61,8 @@ class Robot:
 
 
 TEACHING_DEFAULTS = ("trigger", "teachings", "steps_per_teaching", "covering")  # what a task's teaching_defaults sets
+# the robots' colours (RGB) in recordings and pictures, where a task's layout() gives none
+ROBOT_COLOURS = ((70, 130, 200), (220, 90, 70), (80, 170, 90), (200, 160, 40), (150, 90, 190), (60, 170, 170))
 
 
 class Task(dm_env.Environment):
@@ -211,6 +213,10 @@ class Task(dm_env.Environment):
     # -- for the display (the recorder only reads these) --------------------------------
 
     has_camera: ClassVar[bool] = False
+    # What a step with a reward above 0 means, in a few words ("in the band, along the wall"):
+    # a picture (ics-lab picture) colours a path by it. None: the reward says nothing so plain
+    # (soccer's shaping), and each path is drawn in its robot's colour.
+    rewarded_steps: ClassVar[str | None] = None
 
     def layout(self) -> dict[str, list]:
         """Static geometry: ``segments`` (x0, y0, x1, y1), ``circles`` (x, y, r), ``cells`` (x, y, kind),

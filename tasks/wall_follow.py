@@ -116,6 +116,7 @@ class WallFollow(Task):
     # similar rule, at the paper's trigger.
     teaching_defaults = {"trigger": "paper", "teachings": 200, "steps_per_teaching": 10, "covering": "similar"}
     summary_metrics = ("progress", "in_band", "perimeter", "collisions", "system_error")
+    rewarded_steps = "in the band, moving along the wall (rewarded)"
     baselines = ("random", "wall_follower")
     conformance_options = ({"episode_steps": 30}, {"episode_steps": 30, "robots": 2},
                            {"episode_steps": 20, "encoder": "ir+camera"})

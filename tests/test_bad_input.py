@@ -247,8 +247,15 @@ def test_view_without_a_display_says_how_to_view_elsewhere(capsys, recorded, mon
     rrd = recorded / "run.rrd"
     line = fails(capsys, ["view", str(recorded)], str(rrd), "no display here to open the viewer on (neither DISPLAY "
                  "nor WAYLAND_DISPLAY is set", f"run `rerun {rrd.name}` there",
-                 f"RERUN_ANALYTICS=0 rerun {rrd} --web-viewer --bind 127.0.0.1")
+                 f"ics-lab view {recorded} --web")
     assert line.startswith(f"ics-lab: error: {rrd}: ")
+
+
+def test_view_web_options_are_checked(capsys, recorded):
+    fails(capsys, ["view", str(recorded), "--port", "9090"], "--port needs --web")
+    fails(capsys, ["view", str(recorded), "--web", "--bind", "0.0.0.0"], "--bind with --web: the web viewer serves on "
+          "127.0.0.1 only")
+    fails(capsys, ["view", str(recorded), "--web", "--port", "70000"], "--port 70000 is not a port number")
 
 
 def test_a_viewer_that_fails_is_an_error(capsys, tmp_path, recorded, monkeypatch):

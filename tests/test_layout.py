@@ -29,7 +29,7 @@ ALLOWED = {
     "analysis": GROUND,
     "runs": GROUND | {"task", "teacher", "plugins", "xcs", "ics", "mining", "display", "store"},
     # populations: teacher for the View that the controllers of its greedy episodes are shown
-    "populations": GROUND | {"task", "teacher", "plugins", "xcs", "ics", "mining", "runs", "store"},
+    "populations": GROUND | {"task", "teacher", "plugins", "xcs", "ics", "mining", "runs", "store", "analysis"},
     "sweeps": GROUND | {"plugins", "runs", "analysis", "store", "display"},
     "tasks": GROUND | {"task", "sim", "sensing"},
     "teachers": GROUND | {"teacher", "task", "plugins", "sim", "sensing", "store", "tasks"},

@@ -1,4 +1,4 @@
-"""Statistics, summaries and plots of results tables.
+"""Statistics, summaries and plots of results tables, and pictures of what robots did.
 
 May import: store and the ground floor.
 """

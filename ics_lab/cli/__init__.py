@@ -26,7 +26,7 @@ def parser() -> Parser:
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for add in (running.add_run, running.add_teach, sweeping.add_compare, sweeping.add_reproduce,
-                populations.add_evaluate, populations.add_snapshots, populations.add_agree,
+                populations.add_evaluate, populations.add_picture, populations.add_snapshots, populations.add_agree,
                 populations.add_differences, listing.add_view, listing.add_tasks, listing.add_teachers,
                 populations.add_population, populations.add_rules):
         add(sub)  # in this order, the order --help lists them

@@ -338,3 +338,28 @@ def add_rules(sub: argparse._SubParsersAction) -> None:
     thresholds(ba)
     common(ba)
     ru.set_defaults(func=cmd_rules)
+
+
+def cmd_picture(args: argparse.Namespace) -> int:
+    from ics_lab.populations.pictures import picture
+
+    path, title = picture(_judging_spec(args, [args.policy]), args.policy, args.out, args.seed)
+    print(f"{path}: {title}")
+    return 0
+
+
+def add_picture(sub: argparse._SubParsersAction) -> None:
+    """ics-lab picture"""
+    pi = sub.add_parser("picture", help="draw a policy's greedy episode from above as a PNG",
+                        description="Run one greedy episode of --policy (the first of ics-lab evaluate's at the "
+                        "same --seed) and draw it as a PNG: the arena from above, each robot's path (coloured by "
+                        "the task's reward where the task says what a rewarded step is: wall following's band), its "
+                        "start and its last heading, and the moving things (soccer: the ball and the scripted side). "
+                        "The same episode gives the same bytes with the locked versions.")
+    pi.add_argument("task", metavar="TASK")
+    pi.add_argument("--policy", required=True, metavar="POLICY",
+                    help="random, a teacher spec, or a population (.npz, a run folder, or a snapshot folder of one)")
+    pi.add_argument("--out", required=True, metavar="FILE.png", help="the picture to write")
+    pi.add_argument("--seed", type=int, default=2024, help="seed of the start pose and noise (default 2024)")
+    add_task_option(pi, "a task option; repeatable (arena=lshape: a run judged in another room)")
+    pi.set_defaults(func=cmd_picture)

@@ -55,13 +55,13 @@ import pyarrow as pa
 
 from ics_lab.display.records import DEFAULT_IMAGE_INTERVAL, RULE_COLUMNS, Recorder, StepRecord
 from ics_lab.errors import IcsLabError
+from ics_lab.task import ROBOT_COLOURS
 from ics_lab.xcs import RuleLog
 
 if TYPE_CHECKING:
     from ics_lab.display.records import RunDescription
     from ics_lab.task import Task
 
-ROBOT_COLOURS = ((70, 130, 200), (220, 90, 70), (80, 170, 90), (200, 160, 40), (150, 90, 190), (60, 170, 170))
 PATH_STEPS = 400  # the trail: the positions of the last steps, shown by the "path" view
 FLUSH_STEPS = 2000  # steps buffered before they are sent
 FLUSH_IMAGE_BYTES = 32 << 20  # or camera frames buffered

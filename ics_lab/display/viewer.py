@@ -82,10 +82,10 @@ def check_bind(bind: str) -> str:
 
 def elsewhere(path: Path) -> str:
     """How to view ``path`` without a display here."""
-    return (f"copy {path} to a machine with a display and run `rerun {path.name}` there (with RERUN_ANALYTICS=0 "
-            f"to keep rerun's analytics off), or serve the web viewer from here: RERUN_ANALYTICS=0 rerun {path} "
-            f"--web-viewer --bind {LOCAL}, and open the URL it prints in a browser (from another machine: through an "
-            f"ssh tunnel to ports 9090 and {GRPC_PORT})")
+    run = path.parent if path.name == "run.rrd" else path
+    return (f"serve it to a browser from here with ics-lab view {run} --web (it prints the URL and the ssh tunnel "
+            f"that reaches it from a laptop), or copy {path} to a machine with a display and run `rerun {path.name}` "
+            "there (with RERUN_ANALYTICS=0 to keep rerun's analytics off)")
 
 
 def has_display(environ: dict[str, str] | None = None, platform: str | None = None) -> bool:
