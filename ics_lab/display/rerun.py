@@ -66,6 +66,7 @@ PATH_STEPS = 400  # the trail: the positions of the last steps, shown by the "pa
 FLUSH_STEPS = 2000  # steps buffered before they are sent
 FLUSH_IMAGE_BYTES = 32 << 20  # or camera frames buffered
 LIVE_SECONDS = 0.1  # streaming live: what is buffered is sent at least this often
+NOW_ROWS = 12  # rules in a step's "now" table: the action set first, then the best of the others
 # Writing a file: its sink writes in a thread of its own and says nothing of a failed write
 # until it is flushed, so a full disk would end the run only at its end. Every SINK_CHECK_SECONDS
 # the file system's free space is read (a full one has less than LOW_SPACE), and every
@@ -265,6 +266,7 @@ class RerunRecorder(Recorder):
         self._sent: set[str] = set()  # entities that got data (the final blueprint keeps their views)
         self._styled: set[str] = set()  # figure series given their style
         self._condition_names: dict[tuple[int, str], str] = {}  # (robot, condition's text): it in bit names
+        self._bit_groups: dict[int, list[tuple[str, list[int]]]] = {}  # per robot (see _groups)
 
     def _live_sink(self, live: str):
         """A server sink on 127.0.0.1 or a sink to a viewer there (see ``live_address``)."""
@@ -590,41 +592,56 @@ class RerunRecorder(Recorder):
 
     def _now_documents(self, robot: int, c: StepColumns, rules: dict[str, np.ndarray], inverse: np.ndarray,
                        one: np.ndarray, conditions: pa.Array, lengths: np.ndarray) -> list[str]:
-        """Each step's Markdown document for ``{robot}/now`` (see the module docstring)."""
+        """Each step's Markdown document for ``{robot}/now`` (see the module docstring). What
+        repeats is made once: a rule's action and condition cells per distinct rule, the
+        senses line per distinct input, the legend per robot."""
         task = self._task
         bit_names = list(task.robots[robot].bit_names) if task is not None else []
         action_names = list(task.robots[robot].action_names) if task is not None else []
         texts = conditions.take(pa.array(one.astype(np.int64))).to_pylist() if len(one) else []
-        condition_of = [self._named_condition(robot, text, bit_names) for text in texts]  # one per distinct rule
         actions = rules["action"].tolist()
+        rule_actions = [actions[position] for position in one.tolist()]
+        cells = [f"{action_names[act] if act < len(action_names) else act} | "  # one per distinct rule
+                 f"{self._named_condition(robot, text, bit_names)} | " for act, text in zip(rule_actions, texts)]
         prediction, error = rules["prediction"].tolist(), rules["error"].tolist()
         fitness, numerosity = rules["fitness"].tolist(), rules["numerosity"].tolist()
         which = inverse.tolist()
-        groups = [(group, members) for group, members in _groups(bit_names) if len(members) > 1]
-        legend = "bit groups, one digit per bit: " + "; ".join(
-            f"{group} = {' '.join(bit_names[j][len(group):] for j in members)}" for group, members in groups)
+        legend = self._legend(robot, bit_names)
+        senses: dict[bytes, str] = {}
         documents = []
         start = 0
         for i in range(c.n):
             end = start + int(lengths[i])
             action = c.action[i]
             name, who = c.decisions[i]
-            ones = [bit_names[j] if j < len(bit_names) else str(j) for j in np.flatnonzero(c.bits[i]).tolist()]
-            lines = [f"**step {c.step[i]}**, problem {c.problem[i]}: **{name}**, chosen by **{who}**", "",
-                     "senses (the bits that are 1): " + (", ".join(f"`{b}`" for b in ones) if ones else "none"), "",
+            bits = c.bits[i]
+            sensed = senses.get(bits.tobytes())
+            if sensed is None:
+                ones = [bit_names[j] if j < len(bit_names) else str(j) for j in np.flatnonzero(bits).tolist()]
+                sensed = senses[bits.tobytes()] = "senses (the bits that are 1): " + (
+                    ", ".join(f"`{b}`" for b in ones) if ones else "none")
+            chosen = [r for r in range(start, end) if actions[r] == action]
+            others = [r for r in range(start, end) if actions[r] != action]
+            chosen.sort(key=prediction.__getitem__, reverse=True)
+            others.sort(key=prediction.__getitem__, reverse=True)
+            lines = [f"**step {c.step[i]}**, problem {c.problem[i]}: **{name}**, chosen by **{who}**", "", sensed, "",
                      f"match set: {end - start} rule{'' if end - start == 1 else 's'} (● the action set)", "",
-                     "| | action | condition | prediction | error | fitness | n |",
-                     "|---|---|---|---:|---:|---:|---:|"]
-            rows = sorted(range(start, end), key=lambda r: (actions[r] != action, -prediction[r]))
-            for r in rows:
-                act = actions[r]
-                lines.append(f"| {'●' if act == action else ''} | "
-                             f"{action_names[act] if act < len(action_names) else act} | {condition_of[which[r]]} | "
-                             f"{prediction[r]:.1f} | {error[r]:.1f} | {fitness[r]:.3f} | {numerosity[r]} |")
-            lines += ["", legend]
+                     "| | action | condition | prediction | error | fitness | n |", "|---|---|---|---:|---:|---:|---:|"]
+            shown = [("●", r) for r in chosen[:NOW_ROWS]] + [("", r) for r in others[:max(NOW_ROWS - len(chosen), 0)]]
+            lines += [f"| {mark} | {cells[which[r]]}{prediction[r]:.1f} | {error[r]:.1f} | {fitness[r]:.3f} | "
+                      f"{numerosity[r]} |" for mark, r in shown]
+            if end - start > len(shown):
+                lines.append(f"\n{end - start - len(shown)} more, of lower prediction (every rule: "
+                             f"{self._names[robot]}/rules/match_set)")
+            lines.append(legend)
             documents.append("\n".join(lines))
             start = end
         return documents
+
+    def _legend(self, robot: int, bit_names: list[str]) -> str:
+        groups = [(group, members) for group, members in _groups(bit_names) if len(members) > 1]
+        return "\nbit groups, one digit per bit: " + "; ".join(
+            f"{group} = {' '.join(bit_names[j][len(group):] for j in members)}" for group, members in groups)
 
     def _named_condition(self, robot: int, text: str, bit_names: list[str]) -> str:
         """A condition's text (``01#...``) in bit names, by group (the name before its first
@@ -634,7 +651,10 @@ class RerunRecorder(Recorder):
         named = self._condition_names.get(key)
         if named is None:
             parts = []
-            for group, members in _groups(bit_names):
+            groups = self._bit_groups.get(robot)
+            if groups is None:
+                groups = self._bit_groups[robot] = _groups(bit_names)
+            for group, members in groups:
                 specified = [j for j in members if j < len(text) and text[j] != "#"]
                 if not specified:
                     continue
