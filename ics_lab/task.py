@@ -220,7 +220,8 @@ class Task(dm_env.Environment):
 
     def layout(self) -> dict[str, list]:
         """Static geometry: ``segments`` (x0, y0, x1, y1), ``circles`` (x, y, r), ``cells`` (x, y, kind),
-        and for the robots ``robot_radius`` and ``ray_reach`` (needed where ``rays`` gives rays);
+        and for the robots ``robot_radius`` and ``ray_reach`` (needed where ``rays`` gives rays;
+        optionally ``ray_levels``, the IR encoder's thresholds, by which the rays are coloured);
         optionally ``robot_colours`` (one RGB 0-255 per robot, for its body, heading and path)
         and ``things`` (the colour, RGB 0-255, of each thing ``things`` names)."""
         return {}

@@ -415,7 +415,8 @@ class Soccer(Task):
 
         ball = self.sim.physics.named.model.geom_rgba["ball"]
         return {"segments": [(w.x0, w.y0, w.x1, w.y1) for w in self.sim.walls], "robot_radius": BODY_RADIUS,
-                "ray_reach": IR_RANGE, "robot_colours": [rgb(TEAM_RGBA[robot.team]) for robot in self.robots],
+                "ray_reach": IR_RANGE, "ray_levels": (IR_THRESHOLD,),
+                "robot_colours": [rgb(TEAM_RGBA[robot.team]) for robot in self.robots],
                 "things": {"ball": rgb(ball), **{self._player_name(i): rgb(TEAM_RGBA[self.side(i)])
                                                  for i in range(self.n_robots, len(self.players))}}}
 

@@ -153,7 +153,8 @@ class WallFollow(Task):
             what = f"{unknown[0]!r} is unknown" if unknown else "a sensor is named twice"
             raise ConfigError(f"ir_sensors={ir_sensors!r}: {what}; choose from "
                               f"{', '.join(n.removeprefix('ir_') for n in IR_NAMES)}, or all")
-        self.encoder = make_encoder(encoder, IR_NAMES, _floats(thresholds, "thresholds"), IR_RANGE, use)
+        self.thresholds = _floats(thresholds, "thresholds")
+        self.encoder = make_encoder(encoder, IR_NAMES, self.thresholds, IR_RANGE, use)
         try:  # checked with any encoder, so that a malformed value is not silently ignored
             size = tuple(int(v) for v in camera.lower().split("x"))
         except ValueError:
@@ -321,7 +322,7 @@ class WallFollow(Task):
         walls = [w for w in self.sim.walls]
         return {"segments": [(w.x0, w.y0, w.x1, w.y1) for w in walls if not w.radius],
                 "circles": [(w.x0, w.y0, w.radius) for w in walls if w.radius], "robot_radius": BODY_RADIUS,
-                "ray_reach": IR_RANGE}
+                "ray_reach": IR_RANGE, "ray_levels": tuple(self.thresholds)}
 
     def pose(self, robot: int = 0) -> tuple[float, float, float]:
         return self.sim.pose(robot)

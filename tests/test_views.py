@@ -87,3 +87,32 @@ def test_a_view_without_data_is_left_out_of_the_finished_recording(tmp_path, mon
     assert not any(n.startswith("exploit problems") for n in names) and any(n.startswith("explore") for n in names)
     assert len(rec.blueprints) == 2  # the first, sent as the run began, had every view
     test_every_view_of_the_blueprint_shows_data(("exploit figures left out", rec))
+
+
+def test_ir_rays_are_coloured_by_the_encoders_level(recording):
+    """Near and far at a glance: a ray's colour is the level of the IR encoder its range falls in."""
+    import numpy as np
+
+    from ics_lab.display.rerun import RAY_FAR, RAY_LEVEL_COLOURS, RAY_NOTHING
+
+    name, rec = recording
+    if name != "wall_follow":
+        pytest.skip("the wall_follow recording's rays (levels 0.02, 0.04, 0.06, 0.09)")
+    vectors = [v for step in rec.values("/world/ir/robot0", "Arrows3D:vectors") for v in step]
+    colours = [c for step in rec.values("/world/ir/robot0", "Arrows3D:colors") for c in step]
+    assert len(vectors) == len(colours) > 100
+    lengths = np.linalg.norm(np.array(vectors), axis=1)
+    rgb = [(c >> 24, (c >> 16) & 255, (c >> 8) & 255) for c in colours]
+    levels = (0.02, 0.04, 0.06, 0.09)
+    seen = set()
+    for length, colour in zip(lengths, rgb):
+        if length >= 0.1 - 1e-6:
+            expected = RAY_NOTHING
+        elif length >= levels[-1]:
+            expected = RAY_FAR
+        else:
+            expected = tuple(int(v) for v in RAY_LEVEL_COLOURS[sum(length >= t for t in levels)])
+        if abs(length - min(levels, key=lambda t: abs(t - length))) > 1e-4:  # float32 vectors: not at an edge
+            assert colour == tuple(expected), (length, colour)
+            seen.add(tuple(expected))
+    assert len(seen) >= 3  # the band's levels and the open room

@@ -9,7 +9,8 @@ robot's name ``{robot}`` (``task.robots[i].name``: ``robot0``, ``robot1``, ...):
   task's ``layout()["robot_colours"]`` where it gives them, else ROBOT_COLOURS)
 - ``world/path/{robot}`` (the position at every step, in the robot's colour; the "path"
   view shows the last PATH_STEPS of them: the trail), ``world/ir/{robot}`` (IR rays as
-  arrows in world coordinates, coloured by distance) and ``world/ir_hits/{robot}``
+  arrows in world coordinates, coloured by the IR encoder's level their range falls in where
+  the task's layout gives ``ray_levels``, else by distance) and ``world/ir_hits/{robot}``
 - ``world/things/{thing}``: the task's moving things that are not robots (``Task.things``:
   a ball, robots the task drives itself), a point of the thing's radius per step, with
   its colour (``layout()["things"]``) and name static
@@ -66,6 +67,12 @@ PATH_STEPS = 400  # the trail: the positions of the last steps, shown by the "pa
 FLUSH_STEPS = 2000  # steps buffered before they are sent
 FLUSH_IMAGE_BYTES = 32 << 20  # or camera frames buffered
 LIVE_SECONDS = 0.1  # streaming live: what is buffered is sent at least this often
+# IR rays by the level their range falls in (layout()["ray_levels"]: the encoder's thresholds):
+# below the first red, then orange, yellow, green; beyond the last level a dim green, and a ray
+# that sees nothing grey
+RAY_LEVEL_COLOURS = np.array([(230, 40, 40), (245, 140, 30), (225, 200, 40), (120, 200, 80), (120, 200, 80)],
+                             dtype=np.uint8)
+RAY_FAR, RAY_NOTHING = (110, 150, 110), (170, 170, 170)
 NOW_ROWS = 12  # rules in a step's "now" table: the action set first, then the best of the others
 # Writing a file: its sink writes in a thread of its own and says nothing of a failed write
 # until it is flushed, so a full disk would end the run only at its end. Every SINK_CHECK_SECONDS
@@ -258,6 +265,7 @@ class RerunRecorder(Recorder):
         self._last_step = 0
         self._last_send = self._last_check = self._last_file_flush = time.perf_counter()
         self._ray_reach = None
+        self._ray_levels: np.ndarray | None = None
         self._task_name = ""
         self._names: list[str] = []  # the robots' names: their entity paths
         self._colours: list[tuple[int, int, int]] = []  # the robots' colours (their paths are sent in them)
@@ -308,6 +316,8 @@ class RerunRecorder(Recorder):
         self._task_name = spec.task
         self._names = [robot.name for robot in task.robots]
         self._ray_reach = layout.get("ray_reach")  # rays are coloured by length / reach
+        levels = layout.get("ray_levels") or ()  # or by the IR encoder's levels
+        self._ray_levels = np.array(sorted(levels)[:len(RAY_LEVEL_COLOURS) - 1], dtype=float) if levels else None
         if layout.get("segments"):
             strips = [[(x0, y0, 0.0), (x1, y1, 0.0)] for x0, y0, x1, y1 in layout["segments"]]
             rec.log("world/walls", rr.LineStrips3D(strips, colors=(217, 140, 77)), static=True)
@@ -576,8 +586,14 @@ class RerunRecorder(Recorder):
             vectors = c.ray_direction[:n].reshape(-1, 3) * ray_lengths[:, None]
             ends = starts + vectors
             fraction = np.clip(ray_lengths / self._ray_reach, 0.0, 1.0)
-            colours = np.column_stack([255 * (1 - fraction), 200 * fraction,
-                                       np.full(len(fraction), 60)]).astype(np.uint8)
+            if self._ray_levels is not None:  # by the encoder's level: nearest red, then orange, yellow, green; nothing grey
+                colours = RAY_LEVEL_COLOURS[np.searchsorted(self._ray_levels, ray_lengths, side="right")
+                                            .clip(0, len(self._ray_levels))]
+                colours[fraction >= 1.0] = RAY_NOTHING
+                colours[(fraction < 1.0) & (ray_lengths >= self._ray_levels[-1])] = RAY_FAR
+            else:
+                colours = np.column_stack([255 * (1 - fraction), 200 * fraction,
+                                           np.full(len(fraction), 60)]).astype(np.uint8)
             self._send(f"world/ir/{p}", indexes=index, columns=rr.Arrows3D.columns(
                 origins=starts, vectors=vectors, colors=colours).partition([per_step] * n))
             hit = fraction < 1.0
