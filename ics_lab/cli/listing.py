@@ -37,10 +37,11 @@ def add_view(sub: argparse._SubParsersAction) -> None:
     vw.add_argument("--port", type=int, metavar="P",
                     help="with --web: the page's port (default 9090, or a free one if it is taken)")
     vw.add_argument("--print-command", action="store_true",
-                    help="print the viewer command (with --web: the page's URL) instead of running it")
+                    help="print the viewer command (with --web: the URL the page would have) instead of running it")
     vw.add_argument("--bind", default="127.0.0.1", metavar="ADDR",
                     help="IP address the viewer's gRPC server listens on (default 127.0.0.1: only this machine "
-                    "can connect; 0.0.0.0: every machine that reaches this one)")
+                    "can connect; 0.0.0.0: every machine that reaches this one); not with --web, which serves on "
+                    "127.0.0.1 only (reach it through the ssh tunnel it prints)")
     vw.set_defaults(func=cmd_view)
 
 

@@ -356,7 +356,7 @@ def add_picture(sub: argparse._SubParsersAction) -> None:
                         "the task's reward where the task says what a rewarded step is: wall following's band), its "
                         "start and its last heading, and the moving things (soccer: the ball and the scripted side). "
                         "The same episode gives the same bytes with the locked versions.")
-    pi.add_argument("task", metavar="TASK")
+    pi.add_argument("task", metavar="TASK", help="a task name (ics-lab tasks lists them)")
     pi.add_argument("--policy", required=True, metavar="POLICY",
                     help="random, a teacher spec, or a population (.npz, a run folder, or a snapshot folder of one)")
     pi.add_argument("--out", required=True, metavar="FILE.png", help="the picture to write")

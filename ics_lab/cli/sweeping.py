@@ -89,10 +89,10 @@ def add_compare(sub: argparse._SubParsersAction) -> None:
                    "a learner had at K1 it kept at K2")
     c.add_argument("--workers", type=int, default=None, help="parallel runs (default: the number of cores)")
     c.add_argument("--backend", default="local", choices=("local", "ray"),
-                   help="local processes (default), or Ray tasks (pip install 'ics-lab[ray]')")
+                   help="local processes (default), or Ray tasks (Ray comes with ./scripts/setup)")
     c.add_argument("--ray-address", default=None, metavar="ADDR",
-                   help="with --backend ray: an existing Ray cluster (e.g. ray://head:10001 or auto); "
-                   "default: start a local Ray")
+                   help="with --backend ray: an existing Ray cluster: auto, or the head's HOST:6379 from a node of "
+                   "the cluster (docs/comparing.md); default: start a local Ray")
     c.add_argument("--record", nargs="?", const="all", default="none", choices=("none", "first", "all"),
                    help="write run.rrd for the rerun viewer: for every run (--record or --record all), or only "
                    "for seed 0 of each teacher and setting (--record first)")

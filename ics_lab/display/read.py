@@ -102,10 +102,10 @@ def _views(rr, reader, blueprints: list) -> list[dict]:  # noqa: ANN001 - rerun'
             for name in batch.schema.names:
                 if ":" in name and batch.num_rows:
                     entities[chunk.entity_path][name.split(":")[-1]] = batch.column(name).to_pylist()[-1]
-            if row_ids and batch.num_rows:
-                last = str(batch.column(row_ids[0]).to_pylist()[-1])
+            if row_ids and batch.num_rows:  # a row id is 16 bytes, its time first (big-endian): bytes order by time
+                last = max(bytes(row) for row in batch.column(row_ids[0]).to_pylist())
                 newest = last if newest is None or last > newest else newest
-        found.append((newest or "", entities))
+        found.append((newest or b"", entities))
     if not found:
         return []
     _, entities = max(found, key=lambda item: item[0])

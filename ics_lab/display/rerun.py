@@ -68,11 +68,11 @@ FLUSH_STEPS = 2000  # steps buffered before they are sent
 FLUSH_IMAGE_BYTES = 32 << 20  # or camera frames buffered
 LIVE_SECONDS = 0.1  # streaming live: what is buffered is sent at least this often
 # IR rays by the level their range falls in (layout()["ray_levels"]: the encoder's thresholds):
-# below the first red, then orange, yellow, green; beyond the last level a dim green, and a ray
+# below the first red, then orange, yellow, green; beyond the last level blue, and a ray
 # that sees nothing grey
 RAY_LEVEL_COLOURS = np.array([(230, 40, 40), (245, 140, 30), (225, 200, 40), (120, 200, 80), (120, 200, 80)],
                              dtype=np.uint8)
-RAY_FAR, RAY_NOTHING = (110, 150, 110), (170, 170, 170)
+RAY_FAR, RAY_NOTHING = (70, 130, 220), (170, 170, 170)
 NOW_ROWS = 12  # rules in a step's "now" table: the action set first, then the best of the others
 # Writing a file: its sink writes in a thread of its own and says nothing of a failed write
 # until it is flushed, so a full disk would end the run only at its end. Every SINK_CHECK_SECONDS

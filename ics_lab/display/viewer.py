@@ -146,7 +146,7 @@ def free_port(wanted: int | None, option: str, default: int | None = None) -> in
 
 def check_port(port: int | None, option: str = "--port") -> int | None:
     if port is not None and not 0 < port < 65536:
-        raise ConfigError(f"{option} {port} is not a port number: give one of 1-65534")
+        raise ConfigError(f"{option} {port} is not a port number: give one of 1-65535")
     return port
 
 

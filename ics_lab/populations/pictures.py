@@ -22,6 +22,11 @@ from ics_lab.task import ROBOT_COLOURS, Task
 from ics_lab.teacher import View
 
 
+def _number(value: float) -> str:
+    """A figure for a title: a count as a whole number, else two decimals."""
+    return str(int(value)) if float(value).is_integer() else f"{value:.2f}"
+
+
 class _Traced:
     """A controller that notes its robot's pose when it is asked for an action, and the
     reward it is paid; otherwise the controller it wraps."""
@@ -76,8 +81,8 @@ def picture(spec: RunSpec, policy: PolicySource | str, out: str | Path, seed: in
         main = [m for m in task.summary_metrics if m in traces[0].figures][:2]
     finally:
         task.close()
-    figures = ", ".join(f"{m.replace('_', ' ')} {traces[0].figures[m]:.2f}" for m in main)
-    title = f"{spec.task}: {source.label}, one greedy episode (seed {seed}){'; ' + traces[0].name if len(traces) > 1 else ''}" \
+    figures = ", ".join(f"{m.replace('_', ' ')} {_number(traces[0].figures[m])}" for m in main)
+    title = f"{spec.task}: {source.label}, one episode (seed {seed}){'; ' + traces[0].name if len(traces) > 1 else ''}" \
             f"{': ' + figures if figures else ''}"
     out.parent.mkdir(parents=True, exist_ok=True)
     return draw(out, layout, traces, things, title, rewarded), title

@@ -98,8 +98,7 @@ class RunSpec:
     # None: the task's own default (Task.teaching_defaults), else the paper's timing.
     trigger: str | None = _teaching(None, "teaching.trigger", "--trigger", str, "when to teach: paper (covering or "
                                     "no accurate rule), covering (fewer than theta_mna actions match), any, empty (no "
-                                    "rule matches), paper_empty (no accurate rule matches) (default: the task's, "
-                                    "ics-lab tasks shows it; paper unless the task says otherwise)", tuple(TRIGGERS))
+                                    "rule matches), paper_empty (no accurate rule matches)", tuple(TRIGGERS), fallback="paper")
     teachings: int | None = _teaching(TASK_DEFAULT, "teaching.budget", "--teachings", _budget,
                                       "teaching budget of each robot: a number of teachings >= 0, or -1 for no limit",
                                       fallback=_BUDGET.teachings)

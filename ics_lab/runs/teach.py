@@ -238,7 +238,8 @@ def _open_viewer(url: str, viewer: str, say: Callable[[str], None]) -> None:
                              f"display through an ssh tunnel to this port (rerun --connect {url})")
         port = url.rsplit(":", 1)[-1].split("/", 1)[0]
         say(f"no display here: the live view is served at {url}; from a machine with a display, tunnel that port "
-            f"(ssh -L {port}:127.0.0.1:{port} THIS-MACHINE) and run rerun --connect {url}")
+            f"(ssh -L {port}:127.0.0.1:{port} THIS-MACHINE) and run rerun --connect {url}; or teach again with "
+            "--live web for a browser's page")
         return
     binary = rerun_binary()
     env = {**os.environ, "RERUN_ANALYTICS": "0"}
