@@ -116,3 +116,35 @@ def test_ir_rays_are_coloured_by_the_encoders_level(recording):
             assert colour == tuple(expected), (length, colour)
             seen.add(tuple(expected))
     assert len(seen) >= 3  # the band's levels and the open room
+
+
+def test_the_camera_shows_what_its_encoder_found(recording):
+    """Over each soccer camera frame: the thirds, and the label of every camera bit that is 1
+    in that third (ball.left: 'ball' in the left third)."""
+    name, rec = recording
+    if not name.startswith("soccer"):
+        pytest.skip("the soccer recording's camera bits (wall_follow's default encoder reads the IR only)")
+    robot = "blue_striker"
+    assert rec.rows[f"/{robot}/camera/thirds"] == 1
+    bit_names = rec.values(f"/{robot}/bit_names", "TextDocument:text")[0][0].splitlines()
+    frames = rec.values(f"/{robot}/camera/found", "Points2D:labels")  # in step order
+    assert len(frames) == rec.rows[f"/{robot}/camera"] > 0
+    bits = rec.values(f"/{robot}/bits", "bits")
+    frame_steps, every_step = _steps_with(rec, f"/{robot}/camera/found"), _steps_with(rec, f"/{robot}/bits")
+    seen = 0
+    for step, labels in zip(frame_steps, frames):  # a frame's labels: the objects of the camera bits that are 1
+        row = bits[every_step.index(step)]
+        expected = sorted(n.split(".")[0] for n, b in zip(bit_names, row)
+                          if b and n.split(".")[-1] in ("left", "centre", "right"))
+        assert sorted(labels or []) == expected, (step, labels, expected)
+        seen += len(expected)
+    assert seen > 0  # the ball, a goal or a robot was in view in some frame
+
+
+def _steps_with(rec: Recording, entity: str) -> list[int]:
+    """The steps at which ``entity`` has rows, in order."""
+    steps = []
+    for batch in rec._batches[entity]:
+        if "step" in batch.schema.names:
+            steps += batch.column("step").to_pylist()
+    return sorted(steps)

@@ -14,7 +14,9 @@ robot's name ``{robot}`` (``task.robots[i].name``: ``robot0``, ``robot1``, ...):
 - ``world/things/{thing}``: the task's moving things that are not robots (``Task.things``:
   a ball, robots the task drives itself), a point of the thing's radius per step, with
   its colour (``layout()["things"]``) and name static
-- ``{robot}/camera`` (image, every ``image_interval`` steps), ``{robot}/bits``
+- ``{robot}/camera`` (image, every ``image_interval`` steps; over it ``{robot}/camera/thirds``,
+  the encoder's thirds, and ``{robot}/camera/found``, what it found in each: the labels of
+  its bits that are 1 and name a third, ``ball.left``, ``wall_right_third``), ``{robot}/bits``
   (the condition bits; their names once, static, at ``{robot}/bit_names``)
 - ``{robot}/now`` (a Markdown document per step, for a person: the step, the action and who
   chose it, the bits that are 1 by name, and the match set as a table of rules, their
@@ -47,6 +49,7 @@ import shutil
 import socket
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
@@ -191,6 +194,20 @@ def _extent(layout: dict) -> tuple[float, float, float] | None:
     return (min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2, max(max(xs) - min(xs), max(ys) - min(ys), 1e-3)
 
 
+CAMERA_BIT = re.compile(r"(?P<what>[a-z_]+?)(?:\.|_)(?P<where>left|centre|right)(?:_third)?")
+THIRDS = {"left": 0, "centre": 1, "right": 2}
+
+
+def _camera_bits(bit_names: Sequence[str]) -> list[tuple[int, int, str]]:
+    """The bits a camera encoder sets for a third of the image: (bit, third, what it found)."""
+    found = []
+    for j, name in enumerate(bit_names):
+        match = CAMERA_BIT.fullmatch(name)
+        if match:
+            found.append((j, THIRDS[match["where"]], match["what"]))
+    return found
+
+
 def _groups(bit_names: list[str]) -> list[tuple[str, list[int]]]:
     """The bits by group, in order: a bit's group is its name before the first ``<`` or ``.``
     (``ir_left<0.02`` and ``ir_left<0.04``: ``ir_left``; ``ball.held``: ``ball``)."""
@@ -271,6 +288,7 @@ class RerunRecorder(Recorder):
         self._colours: list[tuple[int, int, int]] = []  # the robots' colours (their paths are sent in them)
         self._task: Task | None = None
         self._extent: tuple[float, float, float] | None = None  # the arena's centre and size
+        self._camera_bits: dict[int, list[tuple[int, int, str]]] = {}  # per robot: see _camera_bits
         self._sent: set[str] = set()  # entities that got data (the final blueprint keeps their views)
         self._styled: set[str] = set()  # figure series given their style
         self._condition_names: dict[tuple[int, str], str] = {}  # (robot, condition's text): it in bit names
@@ -342,6 +360,8 @@ class RerunRecorder(Recorder):
             raise IcsLabError(f"task {spec.task!r}: layout()['robot_colours'] gives {len(colours)} colours for "
                               f"{len(task.robots)} robots: give one (R, G, B) per robot")
         self._colours = []
+        self._camera_bits = {i: _camera_bits(robot.bit_names) for i, robot in enumerate(task.robots)} \
+            if getattr(task, "has_camera", False) else {}
         for i, robot in enumerate(task.robots):
             colour = tuple(colours[i]) if colours is not None else ROBOT_COLOURS[i % len(ROBOT_COLOURS)]
             rec.log(f"{robot.name}/bit_names", rr.TextDocument("\n".join(robot.bit_names)), static=True)
@@ -430,7 +450,8 @@ class RerunRecorder(Recorder):
         self._robot_step[record.robot] = record.step
         self._full |= columns.full
         if record.image is not None:
-            self._images.append((record.robot, record.step, record.sim_time, record.problem, record.image))
+            self._images.append((record.robot, record.step, record.sim_time, record.problem, record.image,
+                                 self._found(record.robot, record.bits)))
             self._image_bytes += record.image.nbytes
 
     def rewards(self, rewards: np.ndarray) -> None:
@@ -606,6 +627,17 @@ class RerunRecorder(Recorder):
                              columns=rr.TextLog.columns(text=texts, level=["WARN" if "alarm" in t else "INFO"
                                                                            for t in texts]))
 
+    def _found(self, robot: int, bits: np.ndarray) -> list[tuple[int, int, str]]:
+        """What the camera encoder found in a frame, from its bits that are 1: (third, row,
+        label) for each bit named for a third of the image (``ball.left``, ``opp_goal.centre``,
+        ``wall_right_third``), the rows of one third stacked."""
+        found, rows = [], [0, 0, 0]
+        for j, third, what in self._camera_bits.get(robot, ()):
+            if bits[j]:
+                found.append((third, rows[third], what))
+                rows[third] += 1
+        return found
+
     def _now_documents(self, robot: int, c: StepColumns, rules: dict[str, np.ndarray], inverse: np.ndarray,
                        one: np.ndarray, conditions: pa.Array, lengths: np.ndarray) -> list[str]:
         """Each step's Markdown document for ``{robot}/now`` (see the module docstring). What
@@ -695,10 +727,24 @@ class RerunRecorder(Recorder):
             image_format = rr.components.ImageFormat(width=width, height=height,
                                                      color_model={1: "L", 3: "RGB", 4: "RGBA"}[channels],
                                                      channel_datatype="U8")
-            self._send(
-                f"{self._names[robot]}/camera", indexes=self._index(*zip(*[g[1:4] for g in group])),
-                columns=rr.Image.columns(buffer=np.stack([g[4] for g in group]).reshape(len(group), -1),
-                                         format=[image_format] * len(group)))
+            index = self._index(*zip(*[g[1:4] for g in group]))
+            camera = f"{self._names[robot]}/camera"
+            self._send(camera, indexes=index,
+                       columns=rr.Image.columns(buffer=np.stack([g[4] for g in group]).reshape(len(group), -1),
+                                                format=[image_format] * len(group)))
+            if self._camera_bits.get(robot):  # the encoder's thirds, and what it found in each
+                if camera not in self._styled:
+                    self._styled.add(camera)
+                    self.rec.log(f"{camera}/thirds", rr.LineStrips2D(
+                        [[(width * k / 3, 0), (width * k / 3, height)] for k in (1, 2)], colors=(255, 255, 255),
+                        radii=0.25), static=True)
+                labels = [g[5] for g in group]
+                self._send(f"{camera}/found", indexes=index, columns=rr.Points2D.columns(
+                    positions=np.array([(width * (k + 0.5) / 3, height * (0.12 + 0.16 * row))
+                                        for found in labels for k, row, _ in found], dtype=np.float32).reshape(-1, 2),
+                    labels=[text for found in labels for _, _, text in found],
+                    radii=np.full(sum(len(f) for f in labels), 0.5, dtype=np.float32)).partition(
+                        [len(f) for f in labels]))
 
     def end_problem(self, problem: int, mode: str, figures: dict[str, dict[str, float]]) -> None:
         self._figures.append((problem, max(self._robot_step.values(), default=0), mode, figures))
