@@ -9,6 +9,8 @@ from ics_lab.display.rerun import import_rerun
 from ics_lab.display.viewer import check_rrd
 from ics_lab.errors import FileFormatError
 
+ROW_ID = "rerun.controls.RowId"
+
 
 class Recording:
     """The entities of an .rrd file: row counts, and the values of any component column.
@@ -84,9 +86,12 @@ class Recording:
             if not match:
                 continue
             times = batch.column(names.index(order_by)).to_pylist() if order_by in names else [0] * batch.num_rows
-            rows += zip(times, batch.column(names.index(match[0])).to_pylist())
-        rows.sort(key=lambda row: (row[0] is None, row[0]))
-        return [value for _, value in rows]
+            ids = [bytes(i) for i in batch.column(ROW_ID).to_pylist()] if ROW_ID in names else [b""] * batch.num_rows
+            rows += zip(times, ids, batch.column(names.index(match[0])).to_pylist())
+        # rows of one time in the order they were logged (a row id begins with its time): the
+        # chunks of a recording come in no fixed order, and one step's rows may be in two
+        rows.sort(key=lambda row: (row[0] is None, row[0] if row[0] is not None else 0, row[1]))
+        return [value for _, _, value in rows]
 
 
 def _views(rr, reader, blueprints: list) -> list[dict]:  # noqa: ANN001 - rerun's reader, imported lazily

@@ -277,6 +277,7 @@ class RerunRecorder(Recorder):
         self._robot_step: dict[int, int] = {}  # per robot, its last step recorded
         self._full = False  # a robot's columns are full: send
         self._figures: list[tuple] = []
+        self._late_events: dict[int, list[tuple[int, str]]] = {}  # per robot: (step, text), see events()
         self._images: list[tuple] = []
         self._image_bytes = 0
         self._last_step = 0
@@ -462,11 +463,12 @@ class RerunRecorder(Recorder):
             self._flush()
 
     def events(self, robot: int, texts: list[str]) -> None:
+        """Events a problem's end brought, at the robot's last step: sent with the next steps,
+        after that step's own events (a reader orders one step's rows as they were sent)."""
         if robot not in self._robot_step:
             return
-        self.rec.set_time("step", sequence=self._robot_step[robot])
-        for text in texts:
-            self.rec.log(f"{self._names[robot]}/events", self.rr.TextLog(text))
+        step = self._robot_step[robot]
+        self._late_events.setdefault(robot, []).extend((step, text) for text in texts)
 
     def _due(self) -> bool:
         """Whether the buffered steps are sent now: every FLUSH_STEPS steps, when the camera
@@ -488,6 +490,11 @@ class RerunRecorder(Recorder):
         # rerun keeps (without copying) the arrays it was given until it has written them:
         # the next steps go into new columns.
         self._columns = {}
+        for robot, late in self._late_events.items():
+            self._send(f"{self._names[robot]}/events", indexes=[self.rr.TimeColumn("step", sequence=np.array(
+                [step for step, _ in late]))], columns=self.rr.TextLog.columns(
+                text=[text for _, text in late], level=["WARN" if "alarm" in text else "INFO" for _, text in late]))
+        self._late_events = {}
         if self._figures:
             self._send_figures(self._figures)
             self._figures = []
@@ -775,6 +782,7 @@ class RerunRecorder(Recorder):
         a look). Best effort: a failure here must not hide the one that stopped the run."""
         try:
             last = max((int(c.step[c.n - 1]) for c in self._columns.values() if c.n), default=self._last_step)
+            self._flush()  # the steps and their events first: the reason comes after them
             self.rec.set_time("step", sequence=last)
             for name in self._names or ["run"]:
                 self.rec.log(f"{name}/events", self.rr.TextLog(reason, level="ERROR"))
