@@ -26,6 +26,8 @@ WALL = (217, 140, 77)  # the recorder's colour of walls (world/walls)
 ROCK = (120, 90, 60)  # Woods2's rocks (world/grid)
 
 pytestmark = pytest.mark.slow  # a browser starts and renders in software
+# the browser's checks take about two minutes of a core: the CI-only tier (scripts/test --ci, .ci/run)
+in_browser = pytest.mark.ci
 
 RUNS = {  # the issue's own command, soccer 2 vs 2 and Woods2; what the arena is drawn in
     "wall_follow": (["wall_follow", "--teacher", "wall_follower", "--problems", "2"], WALL),
@@ -68,6 +70,7 @@ def serve(folder: Path, *args: str) -> tuple[subprocess.Popen, str, str]:
     pytest.fail(f"ics-lab view --web printed no URL: {''.join(lines)}")
 
 
+@in_browser
 def test_runs_in_the_web_viewer_show_every_view(tmp_path):
     """One after the other: two browsers rendering in software at once would starve each other."""
     chromium()  # skips (fails in CI) before any work if the browser is missing
@@ -112,6 +115,7 @@ def test_a_taken_port_is_a_clear_error(tmp_path):
     assert "Traceback" not in taken.stderr
 
 
+@in_browser
 def test_a_teaching_session_live_in_the_web_viewer(tmp_path):
     """`ics-lab teach --live web` in a real terminal: the page it prints shows the session as it
     goes, every view with data, nothing from the internet; quitting ends the page with it."""
