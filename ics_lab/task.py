@@ -221,7 +221,9 @@ class Task(dm_env.Environment):
     def layout(self) -> dict[str, list]:
         """Static geometry: ``segments`` (x0, y0, x1, y1), ``circles`` (x, y, r), ``cells`` (x, y, kind),
         and for the robots ``robot_radius`` and ``ray_reach`` (needed where ``rays`` gives rays;
-        optionally ``ray_levels``, the IR encoder's thresholds, by which the rays are coloured);
+        optionally ``ray_levels``, the IR encoder's thresholds, by which the rays are coloured, and
+        ``ray_band``, a band of ranges the task asks of one ray, as a dict of ``ray`` (its index),
+        ``name``, ``low`` and ``high`` in metres: drawn on that ray and read out at each step);
         optionally ``robot_colours`` (one RGB 0-255 per robot, for its body, heading and path)
         and ``things`` (the colour, RGB 0-255, of each thing ``things`` names)."""
         return {}

@@ -322,7 +322,9 @@ class WallFollow(Task):
         walls = [w for w in self.sim.walls]
         return {"segments": [(w.x0, w.y0, w.x1, w.y1) for w in walls if not w.radius],
                 "circles": [(w.x0, w.y0, w.radius) for w in walls if w.radius], "robot_radius": BODY_RADIUS,
-                "ray_reach": IR_RANGE, "ray_levels": tuple(self.thresholds)}
+                "ray_reach": IR_RANGE, "ray_levels": tuple(self.thresholds),
+                "ray_band": {"ray": self._side_ir, "name": IR_NAMES[self._side_ir], "low": self.band[0],
+                             "high": self.band[1]}}
 
     def pose(self, robot: int = 0) -> tuple[float, float, float]:
         return self.sim.pose(robot)

@@ -70,7 +70,8 @@ def test_woods2_recording_has_every_entity_per_step(woods2_recording):
 
 
 def test_tasks_without_things_record_the_same_world_entities(woods2_recording, robot_recording):
-    """Tasks that give no things (Task.things) and no robot colours record what they did before."""
+    """Tasks that give no things (Task.things) and no robot colours record what they did before
+    (wall following, its band too)."""
     rec, _ = woods2_recording
     robot = ["/world/path/robot0", "/world/robot0", "/world/robot0/body", "/world/robot0/body/heading"]
     assert sorted(e for e in rec.rows if e.startswith("/world/")) == sorted(["/world/grid", *robot])
@@ -78,7 +79,7 @@ def test_tasks_without_things_record_the_same_world_entities(woods2_recording, r
     assert colours == {rerun_recorder.ROBOT_COLOURS[0]}  # the trail in the body's colour, the recorder's own
     rec, _ = robot_recording
     assert sorted(e for e in rec.rows if e.startswith("/world/")) == \
-        sorted(["/world/walls", "/world/ir/robot0", "/world/ir_hits/robot0", *robot])
+        sorted(["/world/walls", "/world/ir/robot0", "/world/ir_hits/robot0", "/world/band/robot0", *robot])
 
 
 def test_woods2_match_sets_and_decisions_are_plausible(woods2_recording):

@@ -148,3 +148,32 @@ def _steps_with(rec: Recording, entity: str) -> list[int]:
         if "step" in batch.schema.names:
             steps += batch.column("step").to_pylist()
     return sorted(steps)
+
+
+def test_the_band_is_marked_on_the_side_ray(recording):
+    """Wall following: the band (0.015-0.06 m of the right IR range) is drawn on the right ray at
+    each step, and the step's document reads that range out against the band."""
+    import numpy as np
+
+    name, rec = recording
+    if name != "wall_follow":
+        pytest.skip("wall following's band")
+    strips = rec.values("/world/band/robot0", "LineStrips3D:strips")
+    rays = rec.values("/world/ir/robot0", "Arrows3D:origins")
+    vectors = rec.values("/world/ir/robot0", "Arrows3D:vectors")
+    documents = [text for (text,) in rec.values("/robot0/now", "TextDocument:text")]
+    assert len(strips) == len(rays) == len(documents) > 50
+    right = 5  # IR_NAMES: the right sensor
+    inside = 0
+    for (strip,), origins, arrows, document in zip(strips, rays, vectors, documents):
+        start, direction = np.array(origins[right]), np.array(arrows[right])
+        reading = float(np.linalg.norm(direction))
+        direction /= reading
+        assert np.allclose(strip, [start + 0.015 * direction, start + 0.06 * direction], atol=1e-5)
+        if reading < 0.1 - 1e-6:
+            where = "inside" if 0.015 <= reading <= 0.06 else "outside"
+            assert f"`ir_right` reads {100 * reading:.1f} cm: {where} the band 1.5-6.0 cm" in document, document
+            inside += where == "inside"
+        else:
+            assert "`ir_right` sees nothing: outside the band 1.5-6.0 cm" in document
+    assert inside > 10  # the scripted follower keeps the wall in the band for a good part of a minute

@@ -10,7 +10,9 @@ robot's name ``{robot}`` (``task.robots[i].name``: ``robot0``, ``robot1``, ...):
 - ``world/path/{robot}`` (the position at every step, in the robot's colour; the "path"
   view shows the last PATH_STEPS of them: the trail), ``world/ir/{robot}`` (IR rays as
   arrows in world coordinates, coloured by the IR encoder's level their range falls in where
-  the task's layout gives ``ray_levels``, else by distance) and ``world/ir_hits/{robot}``
+  the task's layout gives ``ray_levels``, else by distance) and ``world/ir_hits/{robot}``;
+  where the layout gives a ``ray_band`` (wall following: the side ray's band), ``world/band/{robot}``
+  marks the band on that ray at each step: in the band when the ray's hit point lies on it
 - ``world/things/{thing}``: the task's moving things that are not robots (``Task.things``:
   a ball, robots the task drives itself), a point of the thing's radius per step, with
   its colour (``layout()["things"]``) and name static
@@ -19,7 +21,7 @@ robot's name ``{robot}`` (``task.robots[i].name``: ``robot0``, ``robot1``, ...):
   its bits that are 1 and name a third, ``ball.left``, ``wall_right_third``), ``{robot}/bits``
   (the condition bits; their names once, static, at ``{robot}/bit_names``)
 - ``{robot}/now`` (a Markdown document per step, for a person: the step, the action and who
-  chose it, the bits that are 1 by name, and the match set as a table of rules, their
+  chose it, the bits that are 1 by name, the band ray's range against its band, and the match set as a table of rules, their
   conditions in bit names, the action set first)
 - ``{robot}/rules/match_set`` (one row per step, columns id, condition, action,
   prediction, error, fitness, numerosity, in_action_set), ``{robot}/rules/
@@ -76,6 +78,7 @@ LIVE_SECONDS = 0.1  # streaming live: what is buffered is sent at least this oft
 RAY_LEVEL_COLOURS = np.array([(230, 40, 40), (245, 140, 30), (225, 200, 40), (120, 200, 80), (120, 200, 80)],
                              dtype=np.uint8)
 RAY_FAR, RAY_NOTHING = (70, 130, 220), (170, 170, 170)
+BAND_COLOUR, BAND_RADIUS = (255, 255, 255), 0.004  # layout()["ray_band"]: the band, on its ray, wider than a ray
 NOW_ROWS = 12  # rules in a step's "now" table: the action set first, then the best of the others
 # Writing a file: its sink writes in a thread of its own and says nothing of a failed write
 # until it is flushed, so a full disk would end the run only at its end. Every SINK_CHECK_SECONDS
@@ -284,6 +287,7 @@ class RerunRecorder(Recorder):
         self._last_send = self._last_check = self._last_file_flush = time.perf_counter()
         self._ray_reach = None
         self._ray_levels: np.ndarray | None = None
+        self._ray_band: tuple[int, str, float, float] | None = None  # layout()["ray_band"]: ray, name, low, high
         self._task_name = ""
         self._names: list[str] = []  # the robots' names: their entity paths
         self._colours: list[tuple[int, int, int]] = []  # the robots' colours (their paths are sent in them)
@@ -337,6 +341,8 @@ class RerunRecorder(Recorder):
         self._ray_reach = layout.get("ray_reach")  # rays are coloured by length / reach
         levels = layout.get("ray_levels") or ()  # or by the IR encoder's levels
         self._ray_levels = np.array(sorted(levels)[:len(RAY_LEVEL_COLOURS) - 1], dtype=float) if levels else None
+        band = layout.get("ray_band")
+        self._ray_band = (int(band["ray"]), str(band["name"]), float(band["low"]), float(band["high"])) if band else None
         if layout.get("segments"):
             strips = [[(x0, y0, 0.0), (x1, y1, 0.0)] for x0, y0, x1, y1 in layout["segments"]]
             rec.log("world/walls", rr.LineStrips3D(strips, colors=(217, 140, 77)), static=True)
@@ -627,6 +633,13 @@ class RerunRecorder(Recorder):
             hit = fraction < 1.0
             self._send(f"world/ir_hits/{p}", indexes=index, columns=rr.Points3D.columns(
                 positions=ends[hit]).partition(hit.reshape(n, per_step).sum(axis=1).tolist()))
+            if self._ray_band is not None:  # the band on its ray: the ray's hit point on it is in the band
+                j, _, low, high = self._ray_band
+                start, direction = c.ray_start[:n, j], c.ray_direction[:n, j]
+                self._send(f"world/band/{p}", indexes=index, columns=rr.LineStrips3D.columns(
+                    strips=list(np.stack([start + low * direction, start + high * direction], axis=1)),
+                    colors=np.tile(np.array(BAND_COLOUR, dtype=np.uint8), (n, 1)),
+                    radii=np.full(n, BAND_RADIUS, dtype=np.float32)))
         if c.events:
             steps = np.array([step for step, _ in c.events])
             texts = [text for _, text in c.events]
@@ -663,6 +676,7 @@ class RerunRecorder(Recorder):
         which = inverse.tolist()
         legend = self._legend(robot, bit_names)
         senses: dict[bytes, str] = {}
+        band = self._band_lines(c)
         documents = []
         start = 0
         for i in range(c.n):
@@ -675,6 +689,8 @@ class RerunRecorder(Recorder):
                 ones = [bit_names[j] if j < len(bit_names) else str(j) for j in np.flatnonzero(bits).tolist()]
                 sensed = senses[bits.tobytes()] = "senses (the bits that are 1): " + (
                     ", ".join(f"`{b}`" for b in ones) if ones else "none")
+            if band is not None:
+                sensed += "\n\n" + band[i]
             chosen = [r for r in range(start, end) if actions[r] == action]
             others = [r for r in range(start, end) if actions[r] != action]
             chosen.sort(key=prediction.__getitem__, reverse=True)
@@ -692,6 +708,21 @@ class RerunRecorder(Recorder):
             documents.append("\n".join(lines))
             start = end
         return documents
+
+    def _band_lines(self, c: StepColumns) -> list[str] | None:
+        """Per step, the band ray's range against its band (``layout()["ray_band"]``), or None."""
+        if self._ray_band is None or c.ray_length is None:
+            return None
+        j, name, low, high = self._ray_band
+        span = f"the band {100 * low:.1f}-{100 * high:.1f} cm"
+        lines = []
+        for reading in c.ray_length[:c.n, j].tolist():
+            if reading >= self._ray_reach:
+                lines.append(f"`{name}` sees nothing: outside {span}")
+            else:
+                where = "inside" if low <= reading <= high else "outside"
+                lines.append(f"`{name}` reads {100 * reading:.1f} cm: {where} {span}")
+        return lines
 
     def _legend(self, robot: int, bit_names: list[str]) -> str:
         groups = [(group, members) for group, members in _groups(bit_names) if len(members) > 1]
