@@ -21,8 +21,8 @@ robot's name ``{robot}`` (``task.robots[i].name``: ``robot0``, ``robot1``, ...):
   its bits that are 1 and name a third, ``ball.left``, ``wall_right_third``), ``{robot}/bits``
   (the condition bits; their names once, static, at ``{robot}/bit_names``)
 - ``{robot}/now`` (a Markdown document per step, for a person: the step, the action and who
-  chose it, the bits that are 1 by name, the band ray's range against its band, and the match set as a table of rules, their
-  conditions in bit names, the action set first)
+  chose it, the bits that are 1 by name, the band ray's range against its band, and the match
+  set as a table of rules, their conditions in bit names, the action set first)
 - ``{robot}/rules/match_set`` (one row per step, columns id, condition, action,
   prediction, error, fitness, numerosity, in_action_set), ``{robot}/rules/
   prediction_array``, ``{robot}/decision`` (action and who chose it),
