@@ -637,7 +637,7 @@ class RerunRecorder(Recorder):
                 j, _, low, high = self._ray_band
                 start, direction = c.ray_start[:n, j], c.ray_direction[:n, j]
                 self._send(f"world/band/{p}", indexes=index, columns=rr.LineStrips3D.columns(
-                    strips=list(np.stack([start + low * direction, start + high * direction], axis=1)),
+                    strips=np.stack([start + low * direction, start + high * direction], axis=1),  # (n, 2, 3): a strip a row
                     colors=np.tile(np.array(BAND_COLOUR, dtype=np.uint8), (n, 1)),
                     radii=np.full(n, BAND_RADIUS, dtype=np.float32)))
         if c.events:
