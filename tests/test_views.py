@@ -152,28 +152,44 @@ def _steps_with(rec: Recording, entity: str) -> list[int]:
 
 def test_the_band_is_marked_on_the_side_ray(recording):
     """Wall following: the band (0.015-0.06 m of the right IR range) is drawn on the right ray at
-    each step, and the step's document reads that range out against the band."""
-    import numpy as np
-
+    each step, and the step's document reads that range out against the band; a task without a
+    band (soccer, Woods2) records none."""
     name, rec = recording
     if name != "wall_follow":
-        pytest.skip("wall following's band")
+        assert not any(entity.startswith("/world/band/") for entity in rec.rows), name
+        return
+    _check_band(rec, ray=5, sensor="ir_right")  # IR_NAMES: the right sensor
+
+
+def test_the_band_follows_the_chosen_side(tmp_path):
+    run(RunSpec("wall_follow", "wall_follower", problems=1, task_options={"episode_steps": 40, "side": "left"}),
+        tmp_path, record=True)
+    _check_band(Recording(tmp_path / "run.rrd"), ray=0, sensor="ir_left")
+
+
+def _check_band(rec: Recording, ray: int, sensor: str) -> None:
+    import re
+
+    import numpy as np
+
     strips = rec.values("/world/band/robot0", "LineStrips3D:strips")
-    rays = rec.values("/world/ir/robot0", "Arrows3D:origins")
+    origins = rec.values("/world/ir/robot0", "Arrows3D:origins")
     vectors = rec.values("/world/ir/robot0", "Arrows3D:vectors")
     documents = [text for (text,) in rec.values("/robot0/now", "TextDocument:text")]
-    assert len(strips) == len(rays) == len(documents) > 50
-    right = 5  # IR_NAMES: the right sensor
+    assert len(strips) == len(origins) == len(documents) >= 40
     inside = 0
-    for (strip,), origins, arrows, document in zip(strips, rays, vectors, documents):
-        start, direction = np.array(origins[right]), np.array(arrows[right])
-        reading = float(np.linalg.norm(direction))
+    for (strip,), starts, arrows, document in zip(strips, origins, vectors, documents):
+        start, direction = np.array(starts[ray]), np.array(arrows[ray])
+        reading = float(np.linalg.norm(direction))  # a ray is drawn as long as its range
         direction /= reading
         assert np.allclose(strip, [start + 0.015 * direction, start + 0.06 * direction], atol=1e-5)
-        if reading < 0.1 - 1e-6:
-            where = "inside" if 0.015 <= reading <= 0.06 else "outside"
-            assert f"`ir_right` reads {100 * reading:.1f} cm: {where} the band 1.5-6.0 cm" in document, document
-            inside += where == "inside"
-        else:
-            assert "`ir_right` sees nothing: outside the band 1.5-6.0 cm" in document
-    assert inside > 10  # the scripted follower keeps the wall in the band for a good part of a minute
+        if reading >= 0.1 - 1e-6:
+            assert f"`{sensor}` sees nothing: range outside the band 15.0-60.0 mm" in document
+            continue
+        read = re.search(rf"`{sensor}` reads ([0-9.]+) mm: range (inside|outside) the band 15.0-60.0 mm", document)
+        assert read, document
+        assert abs(float(read.group(1)) - 1000 * reading) < 0.01  # the range drawn is the range read out
+        if min(abs(reading - 0.015), abs(reading - 0.06)) > 1e-6:  # float32 vectors: not at an edge
+            assert read.group(2) == ("inside" if 0.015 <= reading <= 0.06 else "outside"), (reading, document)
+        inside += read.group(2) == "inside"
+    assert inside > 5  # the scripted follower meets the wall within its first episode

@@ -401,7 +401,8 @@ class RerunRecorder(Recorder):
         if self.view == "sensors":
             me = self.focus or names[0]
             left = [rrb.Spatial3DView(origin="world", name=f"what {me} senses (IR rays and hits)",
-                                      contents=[f"$origin/ir/{me}", f"$origin/ir_hits/{me}", f"$origin/{me}/**"])]
+                                      contents=[f"$origin/ir/{me}", f"$origin/ir_hits/{me}", f"$origin/band/{me}",
+                                                f"$origin/{me}/**"])]
         elif self.view == "world":
             left = left[:1]
         if getattr(task, "has_camera", False):
@@ -452,6 +453,10 @@ class RerunRecorder(Recorder):
             if record.rays is not None and not self._ray_reach:
                 raise IcsLabError(f"task {self._task_name!r} gives IR rays but no layout()['ray_reach']: give the "
                                   "length of a ray that sees nothing (rays are (starts, directions, lengths))")
+            if record.rays is not None and self._ray_band is not None \
+                    and not 0 <= self._ray_band[0] < len(record.rays[2]):
+                raise IcsLabError(f"task {self._task_name!r}: layout()['ray_band'] names ray {self._ray_band[0]}, but "
+                                  f"its robots have {len(record.rays[2])} rays: give the index of one of them")
             columns = self._columns[record.robot] = StepColumns(record, FLUSH_STEPS)
         columns.add(record)
         self._robot_step[record.robot] = record.step
@@ -714,14 +719,14 @@ class RerunRecorder(Recorder):
         if self._ray_band is None or c.ray_length is None:
             return None
         j, name, low, high = self._ray_band
-        span = f"the band {100 * low:.1f}-{100 * high:.1f} cm"
+        span = f"the band {1000 * low:.1f}-{1000 * high:.1f} mm"  # the range alone (a task may ask more of a step)
         lines = []
         for reading in c.ray_length[:c.n, j].tolist():
             if reading >= self._ray_reach:
-                lines.append(f"`{name}` sees nothing: outside {span}")
+                lines.append(f"`{name}` sees nothing: range outside {span}")
             else:
                 where = "inside" if low <= reading <= high else "outside"
-                lines.append(f"`{name}` reads {100 * reading:.1f} cm: {where} {span}")
+                lines.append(f"`{name}` reads {1000 * reading:.2f} mm: range {where} {span}")
         return lines
 
     def _legend(self, robot: int, bit_names: list[str]) -> str:
