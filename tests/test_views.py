@@ -167,6 +167,19 @@ def test_the_band_follows_the_chosen_side(tmp_path):
     _check_band(Recording(tmp_path / "run.rrd"), ray=0, sensor="ir_left")
 
 
+def test_a_band_on_a_ray_the_robots_lack_is_a_clear_error(tmp_path, monkeypatch):
+    from ics_lab.errors import IcsLabError
+    from ics_lab.plugins import load_task
+
+    task = load_task("wall_follow")
+    layout = task.layout
+    monkeypatch.setattr(task, "layout", lambda self: {**layout(self), "ray_band": {"ray": 8, "name": "ir_right",
+                                                                                   "low": 0.015, "high": 0.06}})
+    with pytest.raises(IcsLabError, match=r"layout\(\)\['ray_band'\] names ray 8, but its robots have 8 rays"):
+        run(RunSpec("wall_follow", "wall_follower", problems=1, task_options={"episode_steps": 5}), tmp_path,
+            record=True)
+
+
 def _check_band(rec: Recording, ray: int, sensor: str) -> None:
     import re
 
